@@ -1,0 +1,1 @@
+"""Benchmarks with same-run baselines. Run them all with ``make bench`` (``python -m bench``)."""
