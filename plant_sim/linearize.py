@@ -1,0 +1,139 @@
+"""Linearization of the VFA about a trim, and the seed paper's design model.
+
+Full model: A = df/dX (7 x 7), B = df/dU (7 x 5) at (X0, U0).
+
+Design model (seed paper Sec. III; used by the IRL learning): drop the
+altitude, x_p = [V, alpha, theta, q, eta, eta_dot], u_p = [delta_ao, delta_ec]
+with the other inputs held at trim, y = V:
+
+    x_p' = A_p x_p + B_p u_p,   y = C_p x_p,   n = 6, m = 2, p = 1.
+
+Jacobians by central differences with steps scaled to each variable
+(truncation error ~ h^2 f''' ~ 1e-12 here); ``scheme="richardson"`` combines two
+step sizes for a fourth-order estimate and serves as an independent check.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from plant_sim.model import state_derivative
+from plant_sim.params import DEFAULT_PARAMS, VfaParameters
+from plant_sim.trim import TrimPoint, trim_at
+
+DESIGN_STATE_IDX = (0, 1, 3, 4, 5, 6)
+"""Indices of x_p = [V, alpha, theta, q, eta, eta_dot] in the 7-state X."""
+DESIGN_INPUT_IDX = (2, 3)
+"""Indices of u_p = [delta_ao, delta_ec] in the 5-input U."""
+DESIGN_STATE_NAMES = ("V_ft_s", "alpha_rad", "theta_rad", "q_rad_s", "eta_rad", "eta_dot_rad_s")
+DESIGN_INPUT_NAMES = ("delta_ao_rad", "delta_ec_rad")
+
+
+def jacobian(fun: Callable[[np.ndarray], np.ndarray], z0, *, rel_step: float = 1e-6,
+             abs_step: float = 1e-7, scheme: str = "central") -> np.ndarray:
+    """d fun / d z at ``z0`` by finite differences.
+
+    ``central``: (f(z + h) - f(z - h)) / 2h with h = rel_step |z_j| + abs_step.
+    ``richardson``: (4 D(h/2) - D(h)) / 3 from two central differences, O(h^4).
+    """
+    z0 = np.asarray(z0, dtype=float)
+    f0 = np.asarray(fun(z0), dtype=float)
+    jac = np.empty((f0.size, z0.size))
+
+    def central(j: int, h: float) -> np.ndarray:
+        dz = np.zeros_like(z0)
+        dz[j] = h
+        return (np.asarray(fun(z0 + dz)) - np.asarray(fun(z0 - dz))) / (2.0 * h)
+
+    for j in range(z0.size):
+        h = rel_step * abs(z0[j]) + abs_step
+        if scheme == "central":
+            jac[:, j] = central(j, h)
+        elif scheme == "richardson":
+            big = 100.0 * h  # larger step so that truncation, not round-off, is extrapolated
+            jac[:, j] = (4.0 * central(j, big / 2.0) - central(j, big)) / 3.0
+        else:
+            raise ValueError(f"unknown difference scheme {scheme!r} (central, richardson)")
+    return jac
+
+
+def linearize(f: Callable[[np.ndarray, np.ndarray], np.ndarray], x0, u0,
+              scheme: str = "central") -> tuple[np.ndarray, np.ndarray]:
+    """A = df/dx, B = df/du of ``f(x, u)`` at (x0, u0)."""
+    x0 = np.asarray(x0, dtype=float)
+    u0 = np.asarray(u0, dtype=float)
+    a = jacobian(lambda x: f(x, u0), x0, scheme=scheme)
+    b = jacobian(lambda u: f(x0, u), u0, scheme=scheme)
+    return a, b
+
+
+@dataclass(frozen=True)
+class DesignModel:
+    """The linearization at a trim: full 7-state matrices and the 6-state design model."""
+
+    trim: TrimPoint
+    A_full: np.ndarray
+    B_full: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+
+    @property
+    def x_trim(self) -> np.ndarray:
+        return self.trim.x
+
+    @property
+    def u_trim(self) -> np.ndarray:
+        return self.trim.u
+
+    @property
+    def eta_rad(self) -> float:
+        return self.trim.eta_rad
+
+    def poles(self) -> np.ndarray:
+        """Eigenvalues of A_p (6-state design model), sorted by real part, descending."""
+        return sort_poles(np.linalg.eigvals(self.A))
+
+    def poles_full(self) -> np.ndarray:
+        """Eigenvalues of the 7-state A (includes the altitude's zero pole)."""
+        return sort_poles(np.linalg.eigvals(self.A_full))
+
+    def as_dict(self) -> dict:
+        """JSON-friendly dict (names of vfa-reference.json)."""
+        def cplx(p):
+            return [[float(v.real), float(v.imag)] for v in p]
+
+        return {
+            "eta_deg": math.degrees(self.eta_rad),
+            "trim": self.trim.as_dict(),
+            "design_model": {
+                "states": list(DESIGN_STATE_NAMES), "inputs": list(DESIGN_INPUT_NAMES),
+                "output": "V_ft_s",
+                "A": self.A.tolist(), "B": self.B.tolist(), "C": self.C.tolist(),
+                "poles": cplx(self.poles()),
+            },
+            "full_model": {"A_7x7": self.A_full.tolist(), "B_7x5": self.B_full.tolist(),
+                           "poles_7state_A": cplx(self.poles_full())},
+        }
+
+
+def sort_poles(p: np.ndarray) -> np.ndarray:
+    """Sort poles by real part (descending), then imaginary part."""
+    return np.array(sorted(p, key=lambda v: (-v.real, -v.imag)))
+
+
+def design_model(eta_rad: float, params: VfaParameters = DEFAULT_PARAMS,
+                 trim: TrimPoint | None = None, scheme: str = "central") -> DesignModel:
+    """Trim at ``eta_rad`` (unless ``trim`` is given) and linearize (module docstring)."""
+    tp = trim if trim is not None else trim_at(eta_rad, params)
+    a, b = linearize(lambda x, u: state_derivative(x, u, params), tp.x, tp.u, scheme=scheme)
+    si = list(DESIGN_STATE_IDX)
+    a_p = a[np.ix_(si, si)]
+    b_p = b[np.ix_(si, list(DESIGN_INPUT_IDX))]
+    c_p = np.zeros((1, len(si)))
+    c_p[0, 0] = 1.0
+    return DesignModel(tp, a, b, a_p, b_p, c_p)
