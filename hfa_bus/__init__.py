@@ -1,1 +1,73 @@
-"""The bus contract shared by the plant, the autopilot and hardware-in-the-loop stubs."""
+"""The bus contract shared by the plant, the autopilot and hardware-in-the-loop devices.
+
+Messages (each defined once in :mod:`hfa_bus.messages`; SI units, float64,
+fixed little-endian layout)::
+
+    Sensors, ActuatorCommand, PlantStatus, GroundTruth, SimControl, AutopilotStatus
+
+Codec (pure)::
+
+    encode(msg) -> bytes
+    decode(data, expected=None) -> msg          # raises DecodeError(reason)
+    DropCounter(name).decode(data, expected)    # -> msg | None, counts + logs, never raises
+
+Keys::
+
+    Keys("vfa1").sensors  == "hfa/vfa1/@v1/sensors"   (also actuator_cmd, plant_status,
+    ground_truth, sim_control, autopilot_status, alive_plant, alive_autopilot, topic(msg))
+
+Transport (bytes; services take a ``Bus`` argument)::
+
+    Bus: publish(key, payload, delivery=None), subscribe(key, cb) -> Handle,
+         declare_liveliness(token) -> Handle, watch_liveliness(key, on_change) -> Handle, close()
+    MemoryNetwork().bus()                       # in-memory, deterministic, for unit tests
+    ZenohBus.open(ZenohConfig(...)) / open_with_retry(config, timeout_s)
+
+Typed helpers: ``publish_message(bus, keys, msg)``, ``subscribe_messages(bus, key, cls, cb)``,
+``MessageQueue(bus, key, cls).get(timeout=...)`` (the lockstep pattern).
+
+Command line: ``python -m hfa_bus router | doc | c-header``.
+"""
+
+from hfa_bus.channel import MessageQueue, publish_message, subscribe_messages
+from hfa_bus.codec import DecodeError, DecodeReason, DropCounter, EncodeError, decode, encode
+from hfa_bus.keys import InvalidVehicleName, Keys
+from hfa_bus.memory import MemoryBus, MemoryNetwork
+from hfa_bus.messages import (
+    ACTUATOR_FIELDS,
+    ACTUATOR_RATE_FIELDS,
+    ACTUATOR_WATCHDOG_S,
+    DEFAULT_LOCKSTEP_TIMEOUT_S,
+    FULL_STATE_VALID,
+    OUTPUT_ONLY_VALID,
+    STATE_DERIVATIVE_FIELDS,
+    STATE_FIELDS,
+    ActuatorCommand,
+    AutopilotMode,
+    AutopilotStatus,
+    GroundTruth,
+    LearningPhase,
+    MeasurementMode,
+    PlantModel,
+    PlantStatus,
+    Sensors,
+    SensorValid,
+    SimAction,
+    SimControl,
+    SyncMode,
+    WatchdogState,
+)
+from hfa_bus.transport import Bus, Delivery, Handle
+from hfa_bus.zenoh_bus import BusOpenError, ZenohBus, ZenohConfig, open_with_retry
+
+__all__ = [
+    "ACTUATOR_FIELDS", "ACTUATOR_RATE_FIELDS", "ACTUATOR_WATCHDOG_S",
+    "DEFAULT_LOCKSTEP_TIMEOUT_S", "FULL_STATE_VALID", "OUTPUT_ONLY_VALID",
+    "STATE_DERIVATIVE_FIELDS", "STATE_FIELDS",
+    "ActuatorCommand", "AutopilotMode", "AutopilotStatus", "Bus", "BusOpenError",
+    "DecodeError", "DecodeReason", "Delivery", "DropCounter", "EncodeError", "GroundTruth",
+    "Handle", "InvalidVehicleName", "Keys", "LearningPhase", "MeasurementMode", "MemoryBus",
+    "MemoryNetwork", "MessageQueue", "PlantModel", "PlantStatus", "SensorValid", "Sensors",
+    "SimAction", "SimControl", "SyncMode", "WatchdogState", "ZenohBus", "ZenohConfig",
+    "decode", "encode", "open_with_retry", "publish_message", "subscribe_messages",
+]
