@@ -1,0 +1,134 @@
+"""Which telemetry messages each link gets and when: stream definitions and a per-link scheduler.
+
+Each stream's default rate comes from a ``TEL_*_HZ`` parameter. Per link, SET_MESSAGE_INTERVAL
+sets an explicit interval that later REQUEST_DATA_STREAM calls leave alone (ArduPilot lets
+REQUEST_DATA_STREAM override it, a known user complaint); ``0`` restores the default.
+Deadlines advance by whole intervals (``next += interval``) so rates do not drift with loop
+jitter; a link that falls more than one interval behind restarts from ``now``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from autopilot.mavlink import telemetry as tm
+from autopilot.mavlink.codec import mavlink
+
+MIN_INTERVAL_S = 0.01  # 100 Hz cap per message and link
+HEARTBEAT_INTERVAL_S = 1.0
+
+
+@dataclass(frozen=True)
+class StreamDef:
+    name: str
+    msg_id: int
+    rate_param: str | None  # None: off by default (sent on request or after SET_MESSAGE_INTERVAL)
+    groups: tuple[int, ...]  # legacy MAV_DATA_STREAM groups that include it
+    build: Callable[[tm.TelemetryContext], object]  # message or list of messages
+
+
+_D = mavlink
+STREAMS: tuple[StreamDef, ...] = (
+    StreamDef("SYS_STATUS", _D.MAVLINK_MSG_ID_SYS_STATUS, "TEL_SYS_HZ",
+              (_D.MAV_DATA_STREAM_EXTENDED_STATUS,), tm.sys_status),
+    StreamDef("GPS_RAW_INT", _D.MAVLINK_MSG_ID_GPS_RAW_INT, "TEL_GPS_HZ",
+              (_D.MAV_DATA_STREAM_EXTENDED_STATUS,), tm.gps_raw_int),
+    StreamDef("EXTENDED_SYS_STATE", _D.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, "TEL_EXT_HZ",
+              (_D.MAV_DATA_STREAM_EXTENDED_STATUS,), tm.extended_sys_state),
+    StreamDef("GLOBAL_POSITION_INT", _D.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, "TEL_POS_HZ",
+              (_D.MAV_DATA_STREAM_POSITION,), tm.global_position_int),
+    StreamDef("ATTITUDE", _D.MAVLINK_MSG_ID_ATTITUDE, "TEL_ATT_HZ",
+              (_D.MAV_DATA_STREAM_EXTRA1,), tm.attitude),
+    StreamDef("VFR_HUD", _D.MAVLINK_MSG_ID_VFR_HUD, "TEL_HUD_HZ",
+              (_D.MAV_DATA_STREAM_EXTRA2,), tm.vfr_hud),
+    StreamDef("SYSTEM_TIME", _D.MAVLINK_MSG_ID_SYSTEM_TIME, "TEL_TIME_HZ",
+              (_D.MAV_DATA_STREAM_EXTRA3,), tm.system_time),
+    StreamDef("NAMED_VALUE_FLOAT", _D.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT, "TEL_NVF_HZ",
+              (_D.MAV_DATA_STREAM_EXTRA3,), tm.named_values),
+    StreamDef("HOME_POSITION", _D.MAVLINK_MSG_ID_HOME_POSITION, None, (), tm.home_position),
+)
+STREAMS_BY_ID = {s.msg_id: s for s in STREAMS}
+# Messages REQUEST_MESSAGE can produce besides the streams (built by the endpoint).
+RATE_PARAMS = {s.rate_param for s in STREAMS if s.rate_param}
+
+
+def interval_from_hz(rate_hz: float) -> float | None:
+    """1/rate in seconds, capped at 100 Hz; 0 or less means off (None)."""
+    if not rate_hz > 0:
+        return None
+    return max(MIN_INTERVAL_S, 1.0 / rate_hz)
+
+
+class StreamSchedule:
+    """The per-link schedule: interval and next deadline per stream, plus the heartbeat."""
+
+    def __init__(self, default_rate_hz: Callable[[str], float], now_s: float):
+        self._default_rate_hz = default_rate_hz
+        self._interval: dict[int, float | None] = {}
+        self._explicit: set[int] = set()
+        self._next: dict[int, float] = {}
+        self.next_heartbeat_s = now_s
+        for k, s in enumerate(STREAMS):
+            self._interval[s.msg_id] = self._default(s)
+            self._next[s.msg_id] = now_s + 0.003 * k  # stagger the first burst
+
+    def _default(self, s: StreamDef) -> float | None:
+        return interval_from_hz(self._default_rate_hz(s.rate_param)) if s.rate_param else None
+
+    def interval_s(self, msg_id: int) -> float | None:
+        return self._interval.get(msg_id)
+
+    def set_interval(self, msg_id: int, interval_us: float, now_s: float) -> bool:
+        """SET_MESSAGE_INTERVAL semantics: -1 off, 0 default, else microseconds."""
+        s = STREAMS_BY_ID.get(msg_id)
+        if s is None:
+            return False
+        if interval_us == 0:
+            self._explicit.discard(msg_id)
+            self._interval[msg_id] = self._default(s)
+        else:
+            self._explicit.add(msg_id)
+            self._interval[msg_id] = (None if interval_us < 0
+                                      else max(MIN_INTERVAL_S, interval_us * 1e-6))
+        self._next[msg_id] = now_s
+        return True
+
+    def request_data_stream(self, stream_id: int, rate_hz: float, start: bool,
+                            now_s: float) -> None:
+        """Legacy REQUEST_DATA_STREAM: change the group's streams not set explicitly."""
+        for s in STREAMS:
+            if s.msg_id in self._explicit or not s.groups:
+                continue
+            if stream_id == mavlink.MAV_DATA_STREAM_ALL or stream_id in s.groups:
+                self._interval[s.msg_id] = interval_from_hz(rate_hz) if start else None
+                self._next[s.msg_id] = now_s
+
+    def refresh_defaults(self) -> None:
+        """Re-read default rates (after a TEL_*_HZ parameter change)."""
+        for s in STREAMS:
+            if s.msg_id not in self._explicit:
+                self._interval[s.msg_id] = self._default(s)
+
+    def due(self, now_s: float) -> list[StreamDef]:
+        out = []
+        for s in STREAMS:
+            interval = self._interval[s.msg_id]
+            if interval is None or now_s < self._next[s.msg_id]:
+                continue
+            out.append(s)
+            nxt = self._next[s.msg_id] + interval
+            self._next[s.msg_id] = nxt if nxt > now_s - interval else now_s + interval
+        return out
+
+    def heartbeat_due(self, now_s: float) -> bool:
+        if now_s < self.next_heartbeat_s:
+            return False
+        nxt = self.next_heartbeat_s + HEARTBEAT_INTERVAL_S
+        self.next_heartbeat_s = nxt if nxt > now_s - HEARTBEAT_INTERVAL_S else now_s + 1.0
+        return True
+
+    def next_due_s(self) -> float:
+        times = [self.next_heartbeat_s]
+        times += [self._next[m] for m, i in self._interval.items() if i is not None]
+        return min(times)

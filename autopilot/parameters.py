@@ -1,0 +1,331 @@
+"""The autopilot's parameters, defined once, and the store that validates and persists them.
+
+Every parameter the autopilot has is one :class:`ParamDef` in :data:`PARAMETERS`: name (at most
+16 characters, the MAVLink limit), type (INT32 or REAL32, the two types every ground station can
+set), default, bounds, unit, description and whether a ground station may write it. The MAVLink
+parameter protocol, the docs and the checks all derive from this table.
+
+Units: airspeeds are SI (m/s) because that is what MAVLink commands carry. The learning settings
+(LQR weights, gains) live in the learner's own unit system (ft, s, rad; the seed paper and the
+VFA model are imperial), stated in each ``unit``; the augmented state is
+``z = [V', alpha', theta', q', eta', eta_dot', e]`` (irl-notes section 1, seed paper eq. (16)) and
+the input ``v = u' = [delta_ao', delta_ec']``, so ``K`` is 2 x 7 with ``v = -K z``.
+
+:class:`ParameterStore` is thread-safe: the MAVLink endpoint and the autopilot core may call it
+from different threads. Listeners run after the lock is released, on the caller's thread.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import threading
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+from autopilot.state_store import StateStore, StateStoreError
+
+RECORD_NAME = "parameters"
+TRIM_AIRSPEED_M_S = 68.0 * 0.3048  # the VFA trim V = 68 ft/s (vfa-model.md) = 20.7264 m/s
+N_AUG_STATES = 7  # [V, alpha, theta, q, eta, eta_dot, e_I]
+N_INPUTS = 2  # [delta_ao, delta_ec]
+AUG_STATE_NAMES = ("V", "ALPHA", "THETA", "Q", "ETA", "ETADOT", "EI")
+
+
+class ParamType(enum.IntEnum):
+    """Parameter value type; the values equal MAVLink's MAV_PARAM_TYPE numbers."""
+
+    INT32 = 6
+    REAL32 = 9
+
+
+class LearningStatus(enum.IntEnum):
+    """Value of the read-only ``IRL_STATUS`` parameter (mirrors vehicle.LearningPhase)."""
+
+    IDLE = 0
+    WAITING_STEADY = 1
+    EXCITING = 2
+    SOLVING = 3
+    APPLIED = 4
+    REJECTED = 5
+
+
+@dataclass(frozen=True)
+class ParamDef:
+    """One parameter: the single definition the protocol, docs and checks derive from."""
+
+    name: str
+    type: ParamType
+    default: float
+    minimum: float
+    maximum: float
+    unit: str
+    description: str
+    read_only: bool = False
+
+    def __post_init__(self) -> None:
+        if not 0 < len(self.name) <= 16 or not self.name.isascii():
+            raise ValueError(f"parameter name {self.name!r} must be 1..16 ASCII characters")
+        if not (self.minimum <= self.default <= self.maximum):
+            raise ValueError(f"{self.name}: default {self.default} outside bounds")
+        if self.type is ParamType.INT32 and not all(
+            float(v).is_integer() for v in (self.default, self.minimum, self.maximum)
+        ):
+            raise ValueError(f"{self.name}: INT32 default and bounds must be integers")
+
+    def coerce(self, value: float) -> float | int:
+        """The stored form of ``value``: int for INT32 (rounded), float for REAL32."""
+        return int(round(value)) if self.type is ParamType.INT32 else float(value)
+
+
+def gain_name(row: int, col: int) -> str:
+    """Name of learned-gain entry K[row, col] (row: input 0..1, col: state 0..6)."""
+    return f"IRL_K{row}_{col}"
+
+
+def _r(name, default, lo, hi, unit, text, ro=False) -> ParamDef:
+    return ParamDef(name, ParamType.REAL32, default, lo, hi, unit, text, ro)
+
+
+def _i(name, default, lo, hi, unit, text, ro=False) -> ParamDef:
+    return ParamDef(name, ParamType.INT32, default, lo, hi, unit, text, ro)
+
+
+_Q_DEFAULTS = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 10.0)
+_Q_UNITS = ("(ft/s^2)^-2", "(rad/s)^-2", "(rad/s)^-2", "(rad/s^2)^-2", "(rad/s)^-2",
+            "(rad/s^2)^-2", "(ft/s)^-2")
+# An integral-only K0 (seed paper Remark 11's K0 = 0 is not admissible, irl-notes section 1):
+# [0.006, 0.005] rad/ft on e makes A - B K0 Hurwitz on the eta = 5 deg linearization
+# (largest real part -0.011 1/s, found by a grid search over the two entries).
+_K0_DEFAULTS = (0.006, 0.005)
+
+PARAMETERS: tuple[ParamDef, ...] = (
+    _r("AS_MIN", 15.0, 5.0, 40.0, "m/s", "Lowest airspeed setpoint accepted"),
+    _r("AS_MAX", 30.0, 5.0, 60.0, "m/s", "Highest airspeed setpoint accepted"),
+    _r("AS_CRUISE", TRIM_AIRSPEED_M_S, 5.0, 60.0, "m/s",
+       "Cruise airspeed (DO_CHANGE_SPEED -2 returns here); trim 68 ft/s"),
+    *(_r(f"LQR_Q_{s}", q, 0.0, 1e6, u, f"LQR state weight Q[{k},{k}] on {s}' (eq. 16 cost)")
+      for k, (s, q, u) in enumerate(zip(AUG_STATE_NAMES, _Q_DEFAULTS, _Q_UNITS, strict=True))),
+    _r("LQR_R_AO", 1.0, 1e-6, 1e6, "(rad/s)^-2", "LQR input weight R[0,0] on delta_ao'"),
+    _r("LQR_R_EC", 1.0, 1e-6, 1e6, "(rad/s)^-2", "LQR input weight R[1,1] on delta_ec'"),
+    _r("EXC_RMS", 1e-4, 0.0, 0.05, "rad", "Excitation rms per input channel"),
+    _r("EXC_W_MIN", 0.2, 0.01, 500.0, "rad/s", "Lowest excitation frequency"),
+    _r("EXC_W_MAX", 50.0, 0.01, 500.0, "rad/s", "Highest excitation frequency"),
+    _i("EXC_NSINES", 50, 1, 500, "", "Sinusoids per excitation channel"),
+    _r("IRL_WINDOW", 10.0, 1.0, 120.0, "s", "Learning data window N*dT"),
+    _r("IRL_DT", 0.02, 0.001, 1.0, "s", "Learning interval dT"),
+    _i("IRL_ALGO", 1, 1, 2, "", "1 full-state (Algorithm 1), 2 output feedback (Algorithm 2)"),
+    _r("IRL_OBS_POLE", -5.0, -50.0, -0.1, "rad/s", "Algorithm 2 observer pole (all at this)"),
+    _r("IRL_K0_I0", _K0_DEFAULTS[0], -10.0, 10.0, "rad/ft", "Initial gain K0 on e, delta_ao"),
+    _r("IRL_K0_I1", _K0_DEFAULTS[1], -10.0, 10.0, "rad/ft", "Initial gain K0 on e, delta_ec"),
+    *(_r(gain_name(i, j), 0.0, -1e6, 1e6, "learner units", f"Learned gain K[{i},{j}]", True)
+      for i in range(N_INPUTS) for j in range(N_AUG_STATES)),
+    _i("IRL_K_VALID", 0, 0, 1, "", "1 when a learned gain is stored", True),
+    _i("IRL_STATUS", 0, 0, 5, "", "Learning phase: 0 idle 1 wait 2 excite 3 solve 4 ok 5 rej",
+       True),
+    _i("IRL_ITERS", 0, 0, 1000000, "", "Policy iterations of the last learning run", True),
+    _r("IRL_ERR", 0.0, 0.0, 1e30, "", "Last run's convergence error ||P_i - P_i-1||", True),
+    _r("TEL_SYS_HZ", 1.0, 0.0, 50.0, "Hz", "SYS_STATUS stream rate (0 off)"),
+    _r("TEL_HUD_HZ", 4.0, 0.0, 50.0, "Hz", "VFR_HUD stream rate (0 off)"),
+    _r("TEL_ATT_HZ", 10.0, 0.0, 50.0, "Hz", "ATTITUDE stream rate (0 off)"),
+    _r("TEL_POS_HZ", 4.0, 0.0, 50.0, "Hz", "GLOBAL_POSITION_INT stream rate (0 off)"),
+    _r("TEL_GPS_HZ", 1.0, 0.0, 50.0, "Hz", "GPS_RAW_INT stream rate (0 off)"),
+    _r("TEL_TIME_HZ", 1.0, 0.0, 50.0, "Hz", "SYSTEM_TIME stream rate (0 off)"),
+    _r("TEL_EXT_HZ", 1.0, 0.0, 50.0, "Hz", "EXTENDED_SYS_STATE stream rate (0 off)"),
+    _r("TEL_NVF_HZ", 2.0, 0.0, 50.0, "Hz", "NAMED_VALUE_FLOAT stream rate (0 off)"),
+)
+
+# Pairs (low, high) that must stay ordered, plus the cruise inside the airspeed bounds.
+_ORDERED = (("AS_MIN", "AS_MAX"), ("AS_MIN", "AS_CRUISE"), ("AS_CRUISE", "AS_MAX"),
+            ("EXC_W_MIN", "EXC_W_MAX"))
+
+
+@dataclass(frozen=True)
+class SetResult:
+    """Outcome of a set: ``ok``, the value now stored, and why not when refused."""
+
+    ok: bool
+    value: float | int
+    reason: str = ""
+    changed: bool = False
+
+
+Listener = Callable[[str, float | int], None]
+
+
+class ParameterStore:
+    """Typed, bounded parameter values with atomic persistence and change listeners.
+
+    Parameters
+    ----------
+    store : StateStore or None
+        Where values persist (record ``"parameters"``); None keeps them in memory only.
+    definitions : iterable of ParamDef
+        Defaults to :data:`PARAMETERS`.
+
+    Values are validated on every set (known name, finite, within bounds, ordering rules,
+    read-only) and a refused set leaves everything as it was. ``load_error`` reports a corrupt or
+    unusable stored file (the file itself is kept aside by the StateStore).
+    """
+
+    def __init__(self, store: StateStore | None = None,
+                 definitions: Iterable[ParamDef] = PARAMETERS):
+        self._defs = tuple(definitions)
+        self._by_name = {d.name: d for d in self._defs}
+        if len(self._by_name) != len(self._defs):
+            raise ValueError("duplicate parameter names")
+        self._index = {d.name: i for i, d in enumerate(self._defs)}
+        self._values: dict[str, float | int] = {d.name: d.coerce(d.default) for d in self._defs}
+        self._lock = threading.RLock()
+        self._listeners: list[Listener] = []
+        self._store = store
+        self.load_error = ""
+        self.save_error = ""
+        if store is not None:
+            self._load()
+
+    # --- reading -------------------------------------------------------------------------
+    @property
+    def definitions(self) -> tuple[ParamDef, ...]:
+        return self._defs
+
+    def __len__(self) -> int:
+        return len(self._defs)
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._by_name
+
+    def definition(self, name: str) -> ParamDef:
+        return self._by_name[name]
+
+    def index(self, name: str) -> int:
+        return self._index[name]
+
+    def name_at(self, index: int) -> str | None:
+        return self._defs[index].name if 0 <= index < len(self._defs) else None
+
+    def get(self, name: str) -> float | int:
+        with self._lock:
+            return self._values[name]
+
+    def values(self) -> dict[str, float | int]:
+        with self._lock:
+            return dict(self._values)
+
+    # --- writing -------------------------------------------------------------------------
+    def add_listener(self, listener: Listener) -> None:
+        """Call ``listener(name, value)`` after every change (GCS or internal)."""
+        with self._lock:
+            self._listeners.append(listener)
+
+    def remove_listener(self, listener: Listener) -> None:
+        with self._lock:
+            if listener in self._listeners:
+                self._listeners.remove(listener)
+
+    def set(self, name: str, value: float) -> SetResult:
+        """Set from outside (a ground station): read-only parameters are refused."""
+        return self._set_many({name: value}, allow_read_only=False)
+
+    def set_internal(self, name: str, value: float) -> SetResult:
+        """Set from the autopilot itself (learned gains, learning status): read-only allowed."""
+        return self._set_many({name: value}, allow_read_only=True)
+
+    def set_many_internal(self, values: dict[str, float]) -> SetResult:
+        """Set several values at once, all or nothing (e.g. the 14 learned-gain entries)."""
+        return self._set_many(values, allow_read_only=True)
+
+    def _check(self, d: ParamDef, value: object, allow_read_only: bool) -> str:
+        if d.read_only and not allow_read_only:
+            return f"{d.name} is read-only"
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            return f"{d.name}: value is not a number"
+        if not math.isfinite(value):
+            return f"{d.name}: value is not finite"
+        if not d.minimum <= value <= d.maximum:
+            return f"{d.name}: {value:g} outside [{d.minimum:g}, {d.maximum:g}] {d.unit}".rstrip()
+        if d.type is ParamType.INT32 and abs(value - round(value)) > 1e-6:
+            return f"{d.name}: {value:g} is not an integer"
+        return ""
+
+    def _set_many(self, values: dict[str, float], allow_read_only: bool) -> SetResult:
+        first = next(iter(values), "")
+        for name in values:
+            if name not in self._by_name:
+                return SetResult(False, float("nan"), f"unknown parameter {name!r}")
+        with self._lock:
+            current = self._values.get(first, float("nan"))
+            proposal = dict(self._values)
+            for name, value in values.items():
+                d = self._by_name[name]
+                reason = self._check(d, value, allow_read_only)
+                if reason:
+                    return SetResult(False, self._values[first], reason)
+                proposal[name] = d.coerce(value)
+            for lo, hi in _ORDERED:
+                if lo in proposal and hi in proposal and proposal[lo] > proposal[hi]:
+                    return SetResult(False, current, f"{lo} must not exceed {hi}")
+            changed = {n: proposal[n] for n in values if proposal[n] != self._values[n]}
+            if changed:
+                previous = self._values
+                self._values = proposal
+                if not self._persist():
+                    self._values = previous
+                    return SetResult(False, current, f"not stored: {self.save_error}")
+            listeners = list(self._listeners)
+            result = SetResult(True, self._values[first], "", bool(changed))
+        for name, value in changed.items():
+            for listener in listeners:
+                listener(name, value)
+        return result
+
+    # --- persistence ---------------------------------------------------------------------
+    def _persist(self) -> bool:
+        if self._store is None:
+            return True
+        try:
+            self._store.save(RECORD_NAME, {"version": 1, "values": self._values})
+        except StateStoreError as exc:
+            self.save_error = str(exc)
+            return False
+        self.save_error = ""
+        return True
+
+    def _load(self) -> None:
+        assert self._store is not None
+        result = self._store.load(RECORD_NAME)
+        if result.data is None:
+            self.load_error = result.error
+            return
+        stored = result.data.get("values")
+        if not isinstance(stored, dict):
+            self.load_error = "stored parameters have no 'values' object; defaults used"
+            return
+        problems = []
+        for name, value in stored.items():
+            d = self._by_name.get(name)
+            if d is None:
+                problems.append(f"unknown {name!r} ignored")
+                continue
+            reason = self._check(d, value, allow_read_only=True)
+            if reason:
+                problems.append(reason)
+                continue
+            self._values[name] = d.coerce(value)
+        for lo, hi in _ORDERED:
+            if self._values[lo] > self._values[hi]:
+                problems.append(f"stored {lo} > {hi}; both reset to defaults")
+                for n in (lo, hi):
+                    self._values[n] = self._by_name[n].coerce(self._by_name[n].default)
+        self.load_error = "; ".join(problems)
+
+
+def markdown_table(definitions: Iterable[ParamDef] = PARAMETERS) -> str:
+    """The parameter reference as a Markdown table (docs derive from the definitions)."""
+    rows = ["| name | type | default | min | max | unit | access | description |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for d in definitions:
+        access = "read-only" if d.read_only else "read/write"
+        rows.append(f"| {d.name} | {d.type.name} | {d.default:g} | {d.minimum:g} | "
+                    f"{d.maximum:g} | {d.unit} | {access} | {d.description} |")
+    return "\n".join(rows)
