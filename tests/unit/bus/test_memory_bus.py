@@ -1,0 +1,134 @@
+"""The in-memory bus: deterministic delivery, liveliness, callback isolation, typed helpers."""
+
+from __future__ import annotations
+
+import logging
+
+import pytest
+
+from hfa_bus import (
+    ActuatorCommand,
+    DecodeReason,
+    DropCounter,
+    Keys,
+    MemoryNetwork,
+    MessageQueue,
+    encode,
+    publish_message,
+    subscribe_messages,
+)
+
+K = Keys("vfa1")
+
+
+def command(step: int) -> ActuatorCommand:
+    return ActuatorCommand(step=step, time_ns=step * 10_000_000, thrust_n=176.6,
+                           delta_ac_rad=0.0, delta_ao_rad=0.01, delta_ec_rad=0.0,
+                           delta_eo_rad=-0.05)
+
+
+def test_synchronous_delivery_reaches_every_matching_subscriber_in_order():
+    net = MemoryNetwork()
+    a, b = net.bus(), net.bus()
+    got: list[tuple[str, str, bytes]] = []
+    b.subscribe(K.sensors, lambda k, p: got.append(("exact", k, p)))
+    b.subscribe("hfa/vfa1/@v1/*", lambda k, p: got.append(("wild", k, p)))
+    a.publish(K.sensors, b"one")
+    a.publish(K.plant_status, b"two")
+    assert got == [("exact", K.sensors, b"one"), ("wild", K.sensors, b"one"),
+                   ("wild", K.plant_status, b"two")]
+
+
+def test_queued_delivery_waits_for_pump_and_keeps_fifo_order():
+    net = MemoryNetwork(queued=True)
+    a, b = net.bus(), net.bus()
+    got: list[bytes] = []
+    b.subscribe(K.sensors, lambda k, p: got.append(p))
+    for i in range(3):
+        a.publish(K.sensors, bytes([i]))
+    assert got == [] and net.pending == 3
+    assert net.pump(max_deliveries=2) == 2
+    assert got == [b"\0", b"\1"]
+    assert net.pump() == 1 and got[-1] == b"\2" and net.pending == 0
+
+
+def test_closed_subscription_receives_nothing_even_if_already_queued():
+    net = MemoryNetwork(queued=True)
+    a, b = net.bus(), net.bus()
+    got: list[bytes] = []
+    sub = b.subscribe(K.sensors, lambda k, p: got.append(p))
+    a.publish(K.sensors, b"x")
+    sub.close()
+    sub.close()  # idempotent
+    net.pump()
+    assert got == []
+
+
+def test_liveliness_reports_current_tokens_then_changes():
+    net = MemoryNetwork()
+    plant, autopilot = net.bus(), net.bus()
+    plant.declare_liveliness(K.alive_plant)
+    seen: list[tuple[str, bool]] = []
+    autopilot.watch_liveliness(K.alive_any, lambda k, alive: seen.append((k, alive)))
+    assert seen == [(K.alive_plant, True)]
+    tool = net.bus()
+    token = tool.declare_liveliness(K.alive("gcs"))
+    token.close()
+    plant.close()  # a crashed or stopped participant loses its tokens
+    assert seen[1:] == [(K.alive("gcs"), True), (K.alive("gcs"), False),
+                        (K.alive_plant, False)]
+    assert net.alive_tokens() == []
+
+
+def test_a_raising_callback_is_counted_and_does_not_stop_other_subscribers(caplog):
+    net = MemoryNetwork()
+    a, b = net.bus(), net.bus()
+    got: list[bytes] = []
+
+    def boom(_k, _p):
+        raise RuntimeError("subscriber bug")
+
+    b.subscribe(K.sensors, boom)
+    b.subscribe(K.sensors, lambda k, p: got.append(p))
+    with caplog.at_level(logging.ERROR, logger="hfa_bus"):
+        a.publish(K.sensors, b"x")
+    assert got == [b"x"]
+    assert b.callback_errors == 1
+    assert "subscriber bug" in caplog.text
+
+
+def test_publish_on_closed_bus_raises():
+    bus = MemoryNetwork().bus()
+    bus.close()
+    with pytest.raises(RuntimeError, match="closed"):
+        bus.publish(K.sensors, b"")
+
+
+def test_subscribe_messages_decodes_and_drops_bad_payloads():
+    net = MemoryNetwork()
+    ap, plant = net.bus(), net.bus()
+    drops = DropCounter("cmd", logger=logging.getLogger("test.quiet"))
+    got: list[ActuatorCommand] = []
+    subscribe_messages(plant, K.actuator_cmd, ActuatorCommand, got.append, drops)
+    publish_message(ap, K, command(3))
+    ap.publish(K.actuator_cmd, b"garbage that is long enough to have a header...")
+    ap.publish(K.actuator_cmd, encode(command(4))[:-1])
+    assert [c.step for c in got] == [3]
+    assert drops.counts[DecodeReason.BAD_MAGIC] == 1
+    assert drops.counts[DecodeReason.BAD_LENGTH] == 1
+
+
+def test_message_queue_returns_messages_in_order_and_none_on_timeout():
+    net = MemoryNetwork()
+    ap, plant = net.bus(), net.bus()
+    with MessageQueue(plant, K.actuator_cmd, ActuatorCommand) as q:
+        assert q.get(timeout=0) is None
+        for step in (1, 2, 3):
+            publish_message(ap, K, command(step))
+        assert q.get(timeout=0).step == 1
+        assert q.latest().step == 3
+        assert q.drain() == []
+        publish_message(ap, K, command(9))
+        assert [c.step for c in q.drain()] == [9]
+    publish_message(ap, K, command(10))  # after close: nothing queued
+    assert q.get(timeout=0) is None
