@@ -10,8 +10,11 @@ free and delta_ao fixed (0 by default); solve the same four rows for
 
 Both use Newton's method on the four rows with a central-difference Jacobian
 and a backtracking line search, polished to machine precision; a trim that
-does not converge raises ``TrimError`` carrying its residual rather than
-returning a wrong trim.
+does not converge within ``max_iterations`` raises ``TrimError`` carrying its
+residual rather than returning a wrong trim. A converged trim whose inputs lie
+outside the actuator position limits (e.g. at 3 ft/s) is returned with
+``within_limits = False``: the equations are solved, but no real aircraft could
+hold it, and callers (the CLI, the plant service) say so.
 """
 
 from __future__ import annotations
@@ -118,7 +121,7 @@ def _within_limits(u: np.ndarray, params: VfaParameters) -> bool:
 
 def trim_at(eta_rad: float, params: VfaParameters = DEFAULT_PARAMS, *,
             v_ft_s: float = V_TRIM_FT_S, h_ft: float = H_TRIM_FT,
-            alpha_rad: float = ALPHA_TRIM_RAD) -> TrimPoint:
+            alpha_rad: float = ALPHA_TRIM_RAD, max_iterations: int = 50) -> TrimPoint:
     """Trim by the paper's procedure (module docstring) at dihedral ``eta_rad``."""
     eta = check_eta(eta_rad)
     for name, val in (("airspeed", v_ft_s), ("altitude", h_ft), ("alpha", alpha_rad)):
@@ -132,7 +135,7 @@ def trim_at(eta_rad: float, params: VfaParameters = DEFAULT_PARAMS, *,
         return state_derivative(x, [z[0], 0.0, z[1], z[2], z[3]], params)[list(_TRIM_ROWS)]
 
     z, res, its = _newton(rows, np.array([40.0, 0.02, 0.0, -0.05]),
-                          np.array([40.0, 0.01, 0.01, 0.01]))
+                          np.array([40.0, 0.01, 0.01, 0.01]), max_iterations)
     if not res < RESIDUAL_TOL:
         raise TrimError(f"trim at eta = {math.degrees(eta):.3f} deg did not converge", res)
     u = np.array([z[0], 0.0, z[1], z[2], z[3]])
@@ -141,7 +144,7 @@ def trim_at(eta_rad: float, params: VfaParameters = DEFAULT_PARAMS, *,
 
 def trim_free_alpha(eta_rad: float, params: VfaParameters = DEFAULT_PARAMS, *,
                     v_ft_s: float = V_TRIM_FT_S, h_ft: float = H_TRIM_FT,
-                    delta_ao_rad: float = 0.0) -> TrimPoint:
+                    delta_ao_rad: float = 0.0, max_iterations: int = 50) -> TrimPoint:
     """Level-flight trim with alpha free and delta_ao fixed (module docstring)."""
     eta = check_eta(eta_rad)
     if not (math.isfinite(v_ft_s) and v_ft_s > 0 and math.isfinite(h_ft)
@@ -154,7 +157,7 @@ def trim_free_alpha(eta_rad: float, params: VfaParameters = DEFAULT_PARAMS, *,
             list(_TRIM_ROWS)]
 
     z, res, its = _newton(rows, np.array([ALPHA_TRIM_RAD, 40.0, 0.0, -0.05]),
-                          np.array([0.01, 40.0, 0.01, 0.01]))
+                          np.array([0.01, 40.0, 0.01, 0.01]), max_iterations)
     if not res < RESIDUAL_TOL:
         raise TrimError(f"alpha-free trim at eta = {math.degrees(eta):.3f} deg did not converge",
                         res)
