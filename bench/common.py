@@ -45,7 +45,8 @@ def median_time_s(fn: Callable[[], object], repeats: int = 7, warmup: int = 1) -
 
 def format_table(rows: list[BenchRow]) -> str:
     """Render rows as a fixed-width text table."""
-    head = f"{'benchmark':44s} {'figure':>12s} {'unit':8s} {'baseline':>12s} {'ratio':>9s}  goal / note"
+    head = (f"{'benchmark':44s} {'figure':>12s} {'unit':8s} {'baseline':>12s} {'ratio':>9s}"
+            "  goal / note")
     lines = [head, "-" * len(head)]
     for r in rows:
         lines.append(
