@@ -3,6 +3,7 @@
     python -m plant_sim trim --eta-deg 5 [--json] [--variant sim-vfa|geometric] [--free-alpha]
     python -m plant_sim linearize --eta-deg 5 [--json]
     python -m plant_sim sweep --eta-deg 0:40:1 [--json] [--plot FILE.png]
+    python -m plant_sim run [--sync lockstep|realtime] [--measurement full|output] ...
 
 Bad input prints one line on stderr and exits with code 2; a trim that does
 not converge exits 3 with its residual.
@@ -145,12 +146,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.add_argument("--plot", metavar="FILE.png", help="write the Fig. 3/4 style plot")
     p.add_argument("--variant", type=_variant, default=Variant.SIM_VFA)
+    from plant_sim.run_cli import add_run_arguments
+
+    add_run_arguments(sub.add_parser("run", help="the plant service on zenoh"))
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    handlers = {"trim": _cmd_trim, "linearize": _cmd_linearize, "sweep": _cmd_sweep}
+    from plant_sim.run_cli import run
+
+    handlers = {"trim": _cmd_trim, "linearize": _cmd_linearize, "sweep": _cmd_sweep, "run": run}
     try:
         return handlers[args.command](args)
     except TrimError as exc:

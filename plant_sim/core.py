@@ -1,0 +1,186 @@
+"""The plant as a pure state machine: simulator + sensors + command handling.
+
+No clock, no bus: the service (``plant_sim.service``) decides when to call
+``advance`` (lockstep or real time) and carries the messages. Everything the
+plant publishes is built here, through ``plant_sim.boundary`` (the only place
+units are converted).
+
+Sensor noise (optional, seeded) is added to the measured signals only; the
+ground truth stays exact. A diverged simulation (non-finite state, e.g. the
+aircraft left the atmosphere table) is reset to the trim and counted rather
+than raised: the loop never throws.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hfa_bus import (
+    ActuatorCommand,
+    GroundTruth,
+    MeasurementMode,
+    PlantModel,
+    PlantStatus,
+    Sensors,
+    SyncMode,
+    WatchdogState,
+)
+from hfa_bus.messages import ACTUATOR_WATCHDOG_S, DEFAULT_LOCKSTEP_TIMEOUT_S
+from plant_sim.boundary import command_to_imperial, ground_truth_message, sensors_message
+from plant_sim.linearize import design_model
+from plant_sim.params import DEFAULT_PARAMS, Variant
+from plant_sim.simulate import DEFAULT_PHYSICS_STEP_S, LinearPlant, NonlinearPlant
+from plant_sim.trim import check_eta, trim_at
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """Configuration of the plant service, validated once at start-up."""
+
+    vehicle: str = "vfa1"
+    sync: SyncMode = SyncMode.LOCKSTEP
+    model: PlantModel = PlantModel.NONLINEAR
+    measurement: MeasurementMode = MeasurementMode.FULL_STATE
+    variant: Variant = Variant.SIM_VFA
+    eta0_rad: float = math.radians(5.0)
+    sensor_period_s: float = 0.01
+    physics_step_s: float = DEFAULT_PHYSICS_STEP_S
+    speed_factor: float = 1.0
+    lockstep_timeout_s: float = DEFAULT_LOCKSTEP_TIMEOUT_S
+    watchdog_s: float = ACTUATOR_WATCHDOG_S
+    noise_airspeed_m_s: float = 0.0
+    noise_angle_rad: float = 0.0
+    noise_rate_rad_s: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        check_eta(self.eta0_rad)
+        for name in ("sensor_period_s", "physics_step_s", "speed_factor", "lockstep_timeout_s",
+                     "watchdog_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be positive and finite, got {v}")
+        for name in ("noise_airspeed_m_s", "noise_angle_rad", "noise_rate_rad_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be >= 0 and finite, got {v}")
+        ratio = self.sensor_period_s / self.physics_step_s
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(f"sensor period {self.sensor_period_s} s must be a whole multiple "
+                             f"of the physics step {self.physics_step_s} s")
+        if not 0.001 <= self.sensor_period_s <= 0.1:
+            raise ValueError(f"sensor period must be in [0.001, 0.1] s, got "
+                             f"{self.sensor_period_s}")
+        if not 1e-3 <= self.speed_factor <= 1e3:
+            raise ValueError(f"speed factor must be in [0.001, 1000], got {self.speed_factor}")
+
+    @property
+    def sensor_period_ns(self) -> int:
+        return round(self.sensor_period_s * 1e9)
+
+
+class PlantCore:
+    """Simulator, measurement and command state of one plant (pure)."""
+
+    def __init__(self, config: PlantConfig) -> None:
+        self.config = config
+        self.params = DEFAULT_PARAMS.with_variant(config.variant)
+        self._rng = np.random.default_rng(config.seed)
+        self.commands_applied = 0
+        self.commands_dropped = 0
+        """Payloads rejected by the decoder plus non-finite commands (set by the service)."""
+        self.rejected_nonfinite = 0
+        self.commands_late = 0
+        self.command_timeouts = 0
+        self.resets_on_divergence = 0
+        self.paused = False
+        self.speed_factor = config.speed_factor
+        self.reset(config.eta0_rad)
+
+    # -- lifecycle -----------------------------------------------------------------------
+    def reset(self, eta_rad: float) -> None:
+        """Restart at the trim for ``eta_rad``: step 0, time 0, no command yet."""
+        eta = check_eta(eta_rad)
+        self.trim = trim_at(eta, self.params)
+        if self.config.model is PlantModel.LINEAR:
+            dm = design_model(eta, self.params, trim=self.trim)
+            self.sim = LinearPlant.from_design(dm, self.params, self.config.physics_step_s)
+        else:
+            self.sim = NonlinearPlant(self.trim.x, self.trim.u, self.params,
+                                      self.config.physics_step_s)
+        self.eta0_rad = eta
+        self.step = 0
+        self.watchdog = WatchdogState.NO_COMMAND_YET
+
+    @property
+    def time_ns(self) -> int:
+        return self.step * self.config.sensor_period_ns
+
+    # -- commands ------------------------------------------------------------------------
+    def apply_command(self, cmd: ActuatorCommand) -> bool:
+        """Apply a command answering the current step; older steps are counted late.
+
+        Non-finite commands are refused (counted as dropped); the previous command holds.
+        """
+        if cmd.step < self.step:
+            self.commands_late += 1
+            return False
+        if not self.sim.set_command(command_to_imperial(cmd)):
+            self.rejected_nonfinite += 1
+            return False
+        self.commands_applied += 1
+        self.watchdog = WatchdogState.COMMANDED
+        return True
+
+    def hold_trim(self) -> None:
+        """Command the trim actuators (real-time watchdog)."""
+        self.sim.set_command(self.trim.u)
+        self.watchdog = WatchdogState.HOLDING_TRIM
+
+    def note_timeout(self) -> None:
+        """Lockstep: the command for this step did not come; the last one holds."""
+        self.command_timeouts += 1
+        if self.watchdog is not WatchdogState.NO_COMMAND_YET:
+            self.watchdog = WatchdogState.HOLDING_LAST
+
+    # -- time ----------------------------------------------------------------------------
+    def advance(self) -> None:
+        """One sensor period of simulation."""
+        try:
+            self.sim.advance(self.config.sensor_period_s)
+        except FloatingPointError:
+            self.resets_on_divergence += 1
+            step = self.step
+            self.reset(self.eta0_rad)
+            self.step = step
+        self.step += 1
+
+    # -- outputs -------------------------------------------------------------------------
+    def sensors(self) -> Sensors:
+        """The measured signals of the current step (noise added if configured)."""
+        x, x_dot = self.sim.x, self.sim.x_dot
+        c = self.config
+        if c.noise_airspeed_m_s or c.noise_angle_rad or c.noise_rate_rad_s:
+            # Noise std per state in imperial units (V in ft/s) for x and x_dot alike.
+            std = np.array([c.noise_airspeed_m_s / 0.3048, c.noise_angle_rad, 0.0,
+                            c.noise_angle_rad, c.noise_rate_rad_s, c.noise_angle_rad,
+                            c.noise_rate_rad_s])
+            x = x + std * self._rng.standard_normal(7)
+            x_dot = x_dot + std * self._rng.standard_normal(7)
+        return sensors_message(self.step, self.time_ns, c.measurement, x, x_dot,
+                               self.sim.u, self.sim.u_rate)
+
+    def ground_truth(self) -> GroundTruth:
+        return ground_truth_message(self.step, self.time_ns, self.sim.x, self.sim.x_dot,
+                                    self.sim.u)
+
+    def status(self) -> PlantStatus:
+        c = self.config
+        return PlantStatus(self.step, self.time_ns, c.sync, c.model, self.watchdog,
+                           int(self.paused), self.eta0_rad, self.speed_factor,
+                           c.sensor_period_ns, self.commands_applied, self.commands_dropped,
+                           self.commands_late, self.command_timeouts)
+

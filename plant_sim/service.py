@@ -1,0 +1,200 @@
+"""The plant service: the only part of plant_sim with a clock and a bus.
+
+Lockstep (deterministic, faster than real time): publish ``Sensors`` for step
+k, wait for the ``ActuatorCommand`` echoing step k (older steps are counted
+late and skipped), apply it, advance one sensor period. A wait longer than
+``lockstep_timeout_s`` holds the last command and is counted and reported
+(``WatchdogState.HOLDING_LAST``).
+
+Real time: advance one sensor period every ``sensor_period_s / speed`` of
+wall time, applying the latest command; with no valid command for
+``watchdog_s`` the trim actuators are held (``HOLDING_TRIM``).
+
+Both: ``SimControl`` requests (reset to a trim, pause, resume, speed) are
+served between steps, ``PlantStatus`` is published about every 0.5 s and on
+change, and the liveliness token ``alive/plant`` is held while running.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections.abc import Callable
+
+from hfa_bus import (
+    ActuatorCommand,
+    Bus,
+    Delivery,
+    Keys,
+    MessageQueue,
+    SimAction,
+    SimControl,
+    SyncMode,
+    WatchdogState,
+    publish_message,
+)
+from plant_sim.core import PlantConfig, PlantCore
+
+log = logging.getLogger("plant_sim.service")
+STATUS_PERIOD_S = 0.5
+
+
+class PlantService:
+    """Runs a ``PlantCore`` on a bus; ``run()`` blocks until ``stop()``.
+
+    Parameters
+    ----------
+    bus
+        Any ``hfa_bus.Bus`` (zenoh in production, in-memory in tests).
+    config
+        The plant configuration.
+    clock, sleep
+        Wall-clock source and sleeper (injected so tests can drive time).
+    """
+
+    def __init__(self, bus: Bus, config: PlantConfig,
+                 clock: Callable[[], float] = time.monotonic,
+                 sleep: Callable[[float], None] = time.sleep) -> None:
+        self.bus = bus
+        self.config = config
+        self.core = PlantCore(config)
+        self.keys = Keys(config.vehicle)
+        self.clock = clock
+        self.sleep = sleep
+        self._stop = threading.Event()
+        self._delivery = (Delivery.LOCKSTEP if config.sync is SyncMode.LOCKSTEP
+                          else Delivery.REALTIME)
+        self._commands = MessageQueue(bus, self.keys.actuator_cmd, ActuatorCommand)
+        self._controls = MessageQueue(bus, self.keys.sim_control, SimControl)
+        self._token = bus.declare_liveliness(self.keys.alive_plant)
+        self._last_status_wall = -math.inf
+        self._last_watchdog = None
+
+    # -- control ----------------------------------------------------------------------
+    def stop(self) -> None:
+        self._stop.set()
+
+    @property
+    def commands_dropped_by_decoder(self) -> int:
+        return self._commands.drops.total
+
+    def close(self) -> None:
+        for h in (self._commands, self._controls, self._token):
+            h.close()
+
+    # -- publishing -------------------------------------------------------------------
+    def _publish_step(self) -> None:
+        publish_message(self.bus, self.keys, self.core.sensors(), delivery=self._delivery)
+        publish_message(self.bus, self.keys, self.core.ground_truth(), delivery=self._delivery)
+
+    def _publish_status(self, force: bool = False) -> None:
+        now = self.clock()
+        core = self.core
+        core.commands_dropped = self._commands.drops.total + core.rejected_nonfinite
+        if force or now - self._last_status_wall >= STATUS_PERIOD_S or (
+                core.watchdog is not self._last_watchdog):
+            publish_message(self.bus, self.keys, core.status())
+            self._last_status_wall = now
+            self._last_watchdog = core.watchdog
+
+    def _serve_controls(self) -> None:
+        for req in self._controls.drain():
+            self._handle_control(req)
+
+    def _handle_control(self, req: SimControl) -> None:
+        core = self.core
+        if req.action is SimAction.RESET_TO_TRIM:
+            try:
+                core.reset(req.eta_rad)
+                log.info("reset to the trim at eta = %.3f deg", math.degrees(req.eta_rad))
+            except Exception as exc:  # bad eta: keep flying, say why
+                log.warning("reset refused: %s", exc)
+        elif req.action is SimAction.PAUSE:
+            core.paused = True
+        elif req.action is SimAction.RESUME:
+            core.paused = False
+        elif req.action is SimAction.SET_SPEED:
+            if math.isfinite(req.speed_factor) and 1e-3 <= req.speed_factor <= 1e3:
+                core.speed_factor = req.speed_factor
+            else:
+                log.warning("speed factor %r refused (0.001..1000)", req.speed_factor)
+        self._publish_status(force=True)
+
+    # -- loops ------------------------------------------------------------------------
+    def run(self, max_steps: int | None = None) -> None:
+        """Serve until ``stop()`` (or ``max_steps`` sensor periods, for tests)."""
+        log.info("plant %s running (%s, %s, %s)", self.config.vehicle, self.config.sync.name,
+                 self.config.model.name, self.config.measurement.name)
+        try:
+            if self.config.sync is SyncMode.LOCKSTEP:
+                self._run_lockstep(max_steps)
+            else:
+                self._run_realtime(max_steps)
+        finally:
+            self._publish_status(force=True)
+
+    def _wait_command(self, step: int, timeout_s: float) -> ActuatorCommand | None:
+        deadline = self.clock() + timeout_s
+        while not self._stop.is_set():
+            remaining = deadline - self.clock()
+            if remaining <= 0:
+                return None
+            cmd = self._commands.get(timeout=min(remaining, 0.05))
+            if cmd is None:
+                continue
+            if cmd.step == step:
+                return cmd
+            if cmd.step < step:
+                self.core.commands_late += 1
+        return None
+
+    def _run_lockstep(self, max_steps: int | None) -> None:
+        core = self.core
+        steps = 0
+        while not self._stop.is_set() and (max_steps is None or steps < max_steps):
+            self._serve_controls()
+            if core.paused:
+                self._publish_status()
+                self.sleep(0.02)
+                continue
+            self._publish_step()
+            cmd = self._wait_command(core.step, self.config.lockstep_timeout_s)
+            if cmd is None:
+                if self._stop.is_set():
+                    break
+                core.note_timeout()
+            else:
+                core.apply_command(cmd)
+            core.advance()
+            steps += 1
+            self._publish_status()
+
+    def _run_realtime(self, max_steps: int | None) -> None:
+        core = self.core
+        steps = 0
+        last_cmd_wall = self.clock()
+        next_wall = self.clock()
+        while not self._stop.is_set() and (max_steps is None or steps < max_steps):
+            self._serve_controls()
+            now = self.clock()
+            for cmd in self._commands.drain():
+                if core.apply_command(cmd):
+                    last_cmd_wall = now
+            if now - last_cmd_wall > self.config.watchdog_s and (
+                    core.watchdog is not WatchdogState.HOLDING_TRIM):
+                core.hold_trim()
+                core.command_timeouts += 1
+                log.warning("no actuator command for %.2f s: holding trim", now - last_cmd_wall)
+            if not core.paused:
+                core.advance()
+                steps += 1
+                self._publish_step()
+            self._publish_status()
+            next_wall += self.config.sensor_period_s / core.speed_factor
+            delay = next_wall - self.clock()
+            if delay > 0:
+                self.sleep(delay)
+            elif delay < -0.5:
+                next_wall = self.clock()  # far behind (suspended?): resynchronise
