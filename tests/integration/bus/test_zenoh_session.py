@@ -1,0 +1,72 @@
+"""One real zenoh session (no endpoints): local delivery, callback isolation, handles."""
+
+from __future__ import annotations
+
+import logging
+import queue
+import time
+
+import pytest
+
+from hfa_bus import DecodeReason, Delivery, Keys, PlantStatus, ZenohBus, ZenohConfig, encode
+from hfa_bus.channel import MessageQueue, publish_message
+from hfa_bus.messages import PlantModel, SyncMode, WatchdogState
+
+pytestmark = pytest.mark.integration
+K = Keys("local")
+
+
+def status(step: int) -> PlantStatus:
+    return PlantStatus(step=step, time_ns=0, sync_mode=SyncMode.REALTIME,
+                       model=PlantModel.NONLINEAR, watchdog=WatchdogState.HOLDING_TRIM, paused=0,
+                       eta0_rad=0.0873, speed_factor=1.0, sensor_period_ns=10_000_000,
+                       commands_applied=0, commands_dropped=0, commands_late=0,
+                       command_timeouts=1)
+
+
+def test_raising_callback_is_swallowed_and_counted_while_others_still_receive(caplog):
+    with ZenohBus.open(ZenohConfig()) as bus:
+        got: queue.SimpleQueue[bytes] = queue.SimpleQueue()
+
+        def boom(_key, _payload):
+            raise ValueError("bad subscriber")
+
+        bus.subscribe(K.plant_status, boom)
+        bus.subscribe(K.plant_status, lambda k, p: got.put(p))
+        with caplog.at_level(logging.ERROR, logger="hfa_bus"):
+            for delivery in Delivery:
+                bus.publish(K.plant_status, b"x" * 30, delivery=delivery)
+                assert got.get(timeout=5.0) == b"x" * 30
+            # each subscriber has its own callback thread: give the raising one time to run
+            deadline = time.monotonic() + 5.0
+            while bus.callback_errors < 2 and time.monotonic() < deadline:
+                time.sleep(0.01)
+        assert bus.callback_errors == 2
+        assert "bad subscriber" in caplog.text
+
+
+def test_message_queue_over_zenoh_decodes_and_counts_drops():
+    with ZenohBus.open(ZenohConfig()) as bus:
+        with MessageQueue(bus, K.plant_status, PlantStatus) as q:
+            bus.publish(K.plant_status, b"not a message")
+            publish_message(bus, K, status(5))
+            msg = q.get(timeout=5.0)
+            assert msg is not None and encode(msg) == encode(status(5))
+            assert q.drops.counts[DecodeReason.TOO_SHORT] == 1
+
+
+def test_closed_subscription_stops_delivery_and_closing_twice_is_harmless():
+    bus = ZenohBus.open(ZenohConfig())
+    got: queue.SimpleQueue[bytes] = queue.SimpleQueue()
+    sub = bus.subscribe(K.sensors, lambda k, p: got.put(p))
+    bus.publish(K.sensors, b"1")
+    assert got.get(timeout=5.0) == b"1"
+    sub.close()
+    sub.close()
+    bus.publish(K.sensors, b"2")
+    with pytest.raises(queue.Empty):
+        got.get(timeout=0.3)
+    bus.close()
+    bus.close()
+    with pytest.raises(RuntimeError, match="closed"):
+        bus.publish(K.sensors, b"3")
