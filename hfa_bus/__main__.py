@@ -25,7 +25,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                    help="another router to mesh with (repeatable)")
     d = sub.add_parser("doc", help="print or write docs/bus-contract.md")
-    d.add_argument("--write", action="store_true", help="write docs/bus-contract.md")
+    d.add_argument("--write", action="store_true",
+                   help="write docs/bus-contract.md of this checkout")
     d.add_argument("--output", type=Path, help="write to this path instead")
     c = sub.add_parser("c-header", help="print or write hfa_bus.h")
     c.add_argument("--output", type=Path, help="write to this path")
@@ -50,7 +51,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "doc":
         from hfa_bus.doc import DOC_PATH, contract_markdown
 
-        out = args.output or (Path(DOC_PATH) if args.write else None)
+        # --write targets the checkout the package runs from (editable install / repo root)
+        repo = Path(__file__).resolve().parents[1]
+        out = args.output or (repo / DOC_PATH if args.write else None)
         _emit(contract_markdown(), out)
         return 0
     if args.command == "c-header":

@@ -34,6 +34,12 @@ def key_matches(pattern: str, key: str) -> bool:
     return _match(pattern.split("/"), key.split("/"))
 
 
+def _check_pattern(pattern: str) -> None:
+    """Refuse patterns this bus cannot match (at subscription time, not at first sample)."""
+    if "$" in pattern or not pattern or any(not chunk for chunk in pattern.split("/")):
+        raise ValueError(f"unsupported key expression {pattern!r}")
+
+
 def _match(pat: list[str], key: list[str]) -> bool:
     if not pat:
         return not key
@@ -170,7 +176,7 @@ class MemoryBus(Bus):
 
     def subscribe(self, key: str, callback: SampleCallback) -> Handle:
         self._check_open()
-        key_matches(key, key.replace("*", "x"))  # validates the pattern early
+        _check_pattern(key)
         sub = _Sub(self, key, self._guarded(callback), self.network._subs)
         with self.network._lock:
             self.network._subs.append(sub)
@@ -186,6 +192,7 @@ class MemoryBus(Bus):
 
     def watch_liveliness(self, key: str, on_change: LivelinessCallback) -> Handle:
         self._check_open()
+        _check_pattern(key)
         watch = _Sub(self, key, self._guarded(on_change), self.network._watches)
         with self.network._lock:
             self.network._watches.append(watch)

@@ -132,3 +132,12 @@ def test_message_queue_returns_messages_in_order_and_none_on_timeout():
         assert [c.step for c in q.drain()] == [9]
     publish_message(ap, K, command(10))  # after close: nothing queued
     assert q.get(timeout=0) is None
+
+
+@pytest.mark.parametrize("pattern", ["a/$*", "", "a//b"])
+def test_unsupported_patterns_are_refused_at_subscription(pattern):
+    bus = MemoryNetwork().bus()
+    with pytest.raises(ValueError, match="unsupported key expression"):
+        bus.subscribe(pattern, lambda k, p: None)
+    with pytest.raises(ValueError, match="unsupported key expression"):
+        bus.watch_liveliness(pattern, lambda k, a: None)
