@@ -197,7 +197,9 @@ def c_header() -> str:
     for e in _enums():
         prefix = f"HFA_{snake(e.__name__).upper()}"
         lines.append(f"/* {e.__name__}{' (bit flags)' if issubclass(e, enum.IntFlag) else ''} */")
-        lines += [f"#define {prefix}_{m.name} {m.value:#x}u" for m in e]  # type: ignore[attr-defined]
+        flags = issubclass(e, enum.IntFlag)
+        lines += [f"#define {prefix}_{m.name} {m.value:#x}u" if flags  # type: ignore[attr-defined]
+                  else f"#define {prefix}_{m.name} {m.value}u" for m in e]
         if not issubclass(e, enum.IntFlag):
             checks = " || ".join(f"v == {m.value}u" for m in e)  # type: ignore[attr-defined]
             lines.append(f"static inline int hfa_valid_{snake(e.__name__)}(uint32_t v) "
