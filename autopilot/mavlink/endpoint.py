@@ -339,8 +339,7 @@ class MavlinkEndpoint:
 
     def _on_timesync(self, req: Request, msg) -> None:
         if msg.tc1 == 0:  # a request: answer with our time in ns (MAVLink timesync protocol)
-            self.reply(req, mavlink.MAVLink_timesync_message(
-                int(req.now_s * 1e9), msg.ts1, req.src_system, req.src_component))
+            self.reply(req, mavlink.MAVLink_timesync_message(int(req.now_s * 1e9), msg.ts1))
 
     def _on_ping(self, req: Request, msg) -> None:
         if msg.target_system == 0 and msg.target_component == 0:  # a request, not a reply

@@ -204,5 +204,7 @@ def named_values(ctx: TelemetryContext) -> list[mavlink.MAVLink_message]:
 
 
 def statustext(severity: int, text: str) -> mavlink.MAVLink_message:
-    """STATUSTEXT cut to 50 bytes (UTF-8 safe)."""
-    return mavlink.MAVLink_statustext_message(severity, truncate_utf8(text, STATUSTEXT_MAX_BYTES))
+    """STATUSTEXT cut to 50 bytes; ASCII only (pymavlink and most GCSs decode it as ASCII)."""
+    ascii_text = text.encode("ascii", "replace").decode("ascii")
+    return mavlink.MAVLink_statustext_message(
+        severity, truncate_utf8(ascii_text, STATUSTEXT_MAX_BYTES))

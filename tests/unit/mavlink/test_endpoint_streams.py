@@ -1,0 +1,165 @@
+"""Heartbeat, identity and telemetry streams of the pure endpoint, in injected time."""
+
+import math
+from collections import Counter
+
+import pytest
+
+from autopilot.mavlink import telemetry
+from autopilot.mavlink.codec import mavlink
+from autopilot.mavlink.endpoint import EndpointConfig, MavlinkEndpoint
+from autopilot.mavlink.telemetry import EARTH_RADIUS_M, Origin, PositionIntegrator
+from autopilot.mavlink.vehicle import FakeVehicle, Mode, VehicleSnapshot
+from autopilot.parameters import ParameterStore
+
+from .conftest import of_type
+
+
+def test_heartbeat_is_1_hz_with_the_arduplane_identity(world):
+    msgs = world.gcs.decode(world.run(0.0, 10.0))
+    hbs = of_type(msgs, "HEARTBEAT")
+    assert len(hbs) == 10
+    hb = hbs[0]
+    assert hb.type == mavlink.MAV_TYPE_FIXED_WING
+    assert hb.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+    assert hb.base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    assert hb.custom_mode == 15  # GUIDED
+    assert hb.get_srcSystem() == 1 and hb.get_srcComponent() == 1
+
+
+def test_heartbeat_continues_when_the_vehicle_is_paused(world):
+    msgs = world.gcs.decode(world.run(0.0, 5.0, step_vehicle=False))
+    assert len(of_type(msgs, "HEARTBEAT")) == 5
+
+
+def test_default_stream_rates_over_20_s(world):
+    counts = Counter(m.get_type() for m in world.gcs.decode(world.run(0.0, 20.0)))
+    # NAMED_VALUE_FLOAT carries 5 names per send at 2 Hz
+    expected = {"SYS_STATUS": 20, "VFR_HUD": 80, "ATTITUDE": 200, "GLOBAL_POSITION_INT": 80,
+                "GPS_RAW_INT": 20, "SYSTEM_TIME": 20, "EXTENDED_SYS_STATE": 20,
+                "NAMED_VALUE_FLOAT": 200}
+    for name, n in expected.items():
+        assert counts[name] == pytest.approx(n, abs=1), name
+    assert counts["HOME_POSITION"] == 0  # only on request
+
+
+def test_set_message_interval_survives_request_data_stream(world):
+    att = mavlink.MAVLINK_MSG_ID_ATTITUDE
+    world.gcs.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, att, 50_000, now_s=0.0)  # 20 Hz
+    world.gcs.send(mavlink.MAVLink_request_data_stream_message(
+        1, 1, mavlink.MAV_DATA_STREAM_ALL, 2, 1), 0.0)
+    counts = Counter(m.get_type() for m in world.gcs.decode(world.run(0.0, 10.0)))
+    assert counts["ATTITUDE"] == pytest.approx(200, abs=1)
+    assert counts["VFR_HUD"] == pytest.approx(20, abs=1)  # legacy 2 Hz applies to the rest
+
+
+def test_stream_settings_are_per_link(world):
+    world.gcs.send(mavlink.MAVLink_request_data_stream_message(
+        1, 1, mavlink.MAV_DATA_STREAM_ALL, 0, 0), 0.0)
+    out = world.run(0.0, 5.0)
+    gcs = Counter(m.get_type() for m in world.gcs.decode(out))
+    api = Counter(m.get_type() for m in world.api.decode(out))
+    assert gcs["ATTITUDE"] == 0 and gcs["HEARTBEAT"] == 5
+    assert api["ATTITUDE"] == pytest.approx(50, abs=1)
+
+
+def test_interval_zero_restores_the_parameter_default(world):
+    att = mavlink.MAVLINK_MSG_ID_ATTITUDE
+    world.gcs.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, att, -1, now_s=0.0)
+    assert world.ep.schedule("gcs").interval_s(att) is None
+    world.gcs.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, att, 0, now_s=2.0)
+    assert world.ep.schedule("gcs").interval_s(att) == pytest.approx(0.1)
+
+
+def test_rate_parameter_change_reaches_every_link(world):
+    assert world.params.set("TEL_HUD_HZ", 10.0).ok
+    world.ep.tick(0.0)
+    hud = mavlink.MAVLINK_MSG_ID_VFR_HUD
+    assert world.ep.schedule("gcs").interval_s(hud) == pytest.approx(0.1)
+    assert world.ep.schedule("api").interval_s(hud) == pytest.approx(0.1)
+
+
+def test_vfr_hud_and_attitude_carry_the_snapshot_in_si(world):
+    world.vehicle.set_airspeed_setpoint(25.0)
+    msgs = world.gcs.decode(world.run(0.0, 3.0))
+    hud = of_type(msgs, "VFR_HUD")[-1]
+    s = world.vehicle.snapshot()
+    assert hud.airspeed == pytest.approx(s.airspeed_m_s, abs=0.2)
+    assert hud.alt == pytest.approx(12192.0)
+    att = of_type(msgs, "ATTITUDE")[-1]
+    assert att.pitch == pytest.approx(s.pitch_rad, abs=0.01)
+
+
+def test_sys_status_sets_geofence_and_prearm_health(world):
+    st = of_type(world.gcs.decode(world.run(0.0, 1.5)), "SYS_STATUS")[-1]
+    for bit in (mavlink.MAV_SYS_STATUS_GEOFENCE, mavlink.MAV_SYS_STATUS_PREARM_CHECK):
+        assert st.onboard_control_sensors_present & bit
+        assert st.onboard_control_sensors_health & bit
+    world.vehicle.set_plant_connected(False)
+    msgs = world.gcs.decode(world.run(2.0, 3.5))
+    st = of_type(msgs, "SYS_STATUS")[-1]
+    assert not st.onboard_control_sensors_health & mavlink.MAV_SYS_STATUS_PREARM_CHECK
+    assert st.onboard_control_sensors_health & mavlink.MAV_SYS_STATUS_GEOFENCE
+    assert any("Plant link lost" in m.text for m in of_type(msgs, "STATUSTEXT"))
+
+
+def test_position_integrates_airspeed_along_heading():
+    origin = Origin(10.0, 20.0, 100.0)
+    pos = PositionIntegrator(origin)
+    for k in range(101):  # 100 s at 20 m/s heading east
+        pos.update(VehicleSnapshot(time_boot_ms=k * 1000, airspeed_m_s=20.0,
+                                   heading_rad=math.pi / 2))
+    lat, lon = pos.lat_lon_deg()
+    assert pos.east_m == pytest.approx(2000.0, abs=1e-9)
+    assert lat == pytest.approx(10.0, abs=1e-12)
+    expect = 20.0 + math.degrees(2000.0 / (EARTH_RADIUS_M * math.cos(math.radians(10.0))))
+    assert lon == pytest.approx(expect, abs=1e-12)
+
+
+def test_global_position_uses_origin_and_altitude(world):
+    gp = of_type(world.gcs.decode(world.run(0.0, 2.0)), "GLOBAL_POSITION_INT")[-1]
+    o = Origin()
+    assert gp.alt == 12192000 and gp.relative_alt == int((12192.0 - o.ground_alt_m) * 1000)
+    assert gp.lat > int(o.lat_deg * 1e7)  # flying north from the origin
+    assert gp.lon == int(round(o.lon_deg * 1e7))
+
+
+def test_named_values_have_short_names_and_carry_the_setpoint(world):
+    world.vehicle.set_airspeed_setpoint(22.0)
+    nv = {m.name: m.value for m in of_type(world.gcs.decode(world.run(0.0, 1.0)),
+                                           "NAMED_VALUE_FLOAT")}
+    assert all(len(n) <= 10 for n in nv)
+    assert nv["AS_SP"] == pytest.approx(22.0)
+
+
+def test_mode_change_shows_in_heartbeat_and_statustext(world):
+    world.ep.tick(0.0)
+    world.vehicle.set_mode(Mode.MANUAL)
+    msgs = world.gcs.decode(world.run(0.01, 1.5))
+    assert of_type(msgs, "HEARTBEAT")[-1].custom_mode == 0
+    assert any(m.text == "Mode MANUAL" for m in of_type(msgs, "STATUSTEXT"))
+
+
+def test_statustext_is_ascii_and_cut_to_50_bytes():
+    msg = telemetry.statustext(mavlink.MAV_SEVERITY_INFO, "é" * 60)
+    assert msg.text == "?" * 50
+
+
+def test_announced_text_goes_to_every_link(world):
+    world.ep.announce("x" * 80, mavlink.MAV_SEVERITY_WARNING)
+    out = world.ep.tick(0.0)
+    for client in (world.gcs, world.api):
+        (st,) = of_type(client.decode(out), "STATUSTEXT")
+        assert st.text == "x" * 50 and st.severity == mavlink.MAV_SEVERITY_WARNING
+
+
+def test_snapshot_failure_keeps_heartbeating():
+    class Broken(FakeVehicle):
+        def snapshot(self):
+            raise RuntimeError("core crashed")
+
+    p = ParameterStore()
+    ep = MavlinkEndpoint(Broken(p), p, EndpointConfig(system_id=3))
+    ep.open_link("gcs", 0.0, ("127.0.0.1", 14550))
+    frames = [o for t in range(5) for o in ep.tick(float(t))]
+    assert len(frames) >= 5 and ep.counters["vehicle_errors"] >= 5
