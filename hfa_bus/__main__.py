@@ -1,8 +1,9 @@
-"""Command line: ``python -m hfa_bus {router,doc,c-header}``.
+"""Command line: ``python -m hfa_bus {router,doc,c-header,check}``.
 
 - ``router [--listen EP ...] [--connect EP ...]``: a zenoh router until SIGINT/SIGTERM.
 - ``doc [--write] [--output PATH]``: the bus contract document (stdout, or the file).
 - ``c-header [--output PATH]``: ``hfa_bus.h`` (stdout, or the file).
+- ``check --vehicle NAME [--seconds S]``: conformance of a live device (exit 1 if not).
 
 Bad arguments print one line and exit 2; a router that cannot open exits 1.
 """
@@ -30,6 +31,9 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument("--output", type=Path, help="write to this path instead")
     c = sub.add_parser("c-header", help="print or write hfa_bus.h")
     c.add_argument("--output", type=Path, help="write to this path")
+    from hfa_bus.check_cli import add_check_arguments
+
+    add_check_arguments(sub.add_parser("check", help="check a live device against the contract"))
     return p
 
 
@@ -56,6 +60,10 @@ def main(argv: list[str] | None = None) -> int:
         out = args.output or (repo / DOC_PATH if args.write else None)
         _emit(contract_markdown(), out)
         return 0
+    if args.command == "check":
+        from hfa_bus.check_cli import run_check
+
+        return run_check(args)
     if args.command == "c-header":
         from hfa_bus.c_header import c_header
 
