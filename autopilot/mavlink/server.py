@@ -67,7 +67,13 @@ class MavlinkServer:
             for u in self.plan.udp:
                 s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
                 s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
-                s.bind((self.plan.host, u.bind_port))
+                try:
+                    s.bind((self.plan.host, u.bind_port))
+                except OSError:
+                    if not u.bind_optional:
+                        s.close()
+                        raise
+                    s.bind((self.plan.host, 0))
                 s.setblocking(False)
                 self._udp[u.name] = s
                 self.endpoint.open_link(u.name, now, (self.plan.host, u.peer_port))
@@ -95,6 +101,10 @@ class MavlinkServer:
         self._close_sockets()
         if self.tlog:
             self.tlog.close()
+
+    def udp_port(self, link: str) -> int:
+        """The local port a UDP link is bound to (gcs2 may be ephemeral)."""
+        return self._udp[link].getsockname()[1]
 
     def __enter__(self) -> MavlinkServer:
         self.start()

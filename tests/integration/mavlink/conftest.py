@@ -1,0 +1,98 @@
+"""Start the MAVLink demo (endpoint + FakeVehicle) as a real process on loopback.
+
+Every test module uses its own instance number; the numbers are chosen so that no two share any
+UDP port (instance N pushes to 14540+N, 14550+N and 14551+N, so N and N+1, N+10 collide):
+34 pymavlink, 36 restart, 38 MAVProxy, 50 MAVSDK, 52 three clients, 54 robustness, 56 signing,
+58 the benchmark. The process is bounded by ``--duration-s`` and stopped by PID.
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import subprocess
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import pytest
+
+from autopilot.mavlink.links import LinkPlan
+
+REPO = Path(__file__).resolve().parents[3]
+VENV_BIN = Path(sys.executable).parent
+MAVPROXY = VENV_BIN / "mavproxy.py"
+
+
+class Demo:
+    def __init__(self, proc: subprocess.Popen, instance: int, state_dir: Path, tlog: Path):
+        self.proc = proc
+        self.plan = LinkPlan.for_instance(instance)
+        self.state_dir = state_dir
+        self.tlog = tlog
+
+    @property
+    def sysid(self) -> int:
+        return self.plan.system_id
+
+    def udp(self, name: str):
+        return next(u for u in self.plan.udp if u.name == name)
+
+    @property
+    def tcp_port(self) -> int:
+        return self.plan.tcp_port
+
+
+@contextmanager
+def run_demo(instance: int, state_dir: Path, *extra: str, duration_s: float = 150.0):
+    tlog = state_dir / f"demo-{instance}.tlog"
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "autopilot.mavlink.demo", "--instance", str(instance),
+         "--state-dir", str(state_dir), "--tlog", str(tlog), "--duration-s", str(duration_s),
+         *extra],
+        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    try:
+        deadline = time.monotonic() + 15.0
+        banner = ""
+        while time.monotonic() < deadline and "up" not in banner:
+            r, _, _ = select.select([proc.stdout], [], [], 0.5)
+            if r:
+                line = proc.stdout.readline()
+                if not line:
+                    break
+                banner += line
+        if "up" not in banner:
+            raise RuntimeError(f"demo did not start: {banner!r} rc={proc.poll()}")
+        yield Demo(proc, instance, state_dir, tlog)
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
+
+
+def connect_pymavlink(url: str, sysid: int = 255):
+    from pymavlink import mavutil
+
+    m = mavutil.mavlink_connection(url, source_system=sysid, source_component=190,
+                                   dialect="ardupilotmega")
+    return m
+
+
+def wait_msg(m, type_, timeout_s=3.0, cond=lambda msg: True):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        msg = m.recv_match(type=type_, blocking=True, timeout=max(0.01, deadline -
+                                                                 time.monotonic()))
+        if msg is not None and cond(msg):
+            return msg
+    return None
+
+
+@pytest.fixture
+def demo_factory(tmp_path):
+    return lambda instance, *extra: run_demo(instance, tmp_path, *extra)
