@@ -9,6 +9,12 @@ command:
 - otherwise the actuator slews at its rate limit for the whole step, a
   straight line from ``start`` to ``end`` that the integrator evaluates at its
   stage times, so rate-limited motion is exact rather than a staircase.
+
+With ``ramp_s`` set (the plant service sets it to the command period), each
+new command is reached by a straight ramp over ``ramp_s`` (a first-order
+hold, as a servo with finite bandwidth does) instead of a jump: the input is
+then continuous and its rate piecewise constant, which the IRL identity
+z' = A z + B v needs (a staircase makes x_p' jump by B_p du at every command).
 """
 
 from __future__ import annotations
@@ -22,12 +28,19 @@ from plant_sim.params import N_INPUTS, ActuatorLimits
 
 
 @njit(cache=True)
-def actuator_step(pos, cmd, rate_limit, h, start, end, rate):
-    """One physics step of the actuators (module docstring); updates ``pos`` in place."""
+def actuator_step(pos, cmd, rate_limit, h, start, end, rate, ramp):
+    """One physics step of the actuators (module docstring); updates ``pos`` in place.
+
+    ``ramp``: always move in a straight line (by at most ``rate_limit * h``),
+    never jump, so a ramped command stays continuous to its end.
+    """
     for i in range(pos.shape[0]):
         step = rate_limit[i] * h
         d = cmd[i] - pos[i]
-        if d > step:
+        if ramp:
+            start[i] = pos[i]
+            end[i] = pos[i] + min(max(d, -step), step)
+        elif d > step:
             start[i] = pos[i]
             end[i] = pos[i] + step
         elif d < -step:
@@ -56,7 +69,10 @@ def clamp_command(cmd, lower, upper, out, saturated):
 class Actuators:
     """Rate- and position-limited actuators (pure; time enters only as ``dt``)."""
 
-    def __init__(self, limits: ActuatorLimits, initial) -> None:
+    def __init__(self, limits: ActuatorLimits, initial, ramp_s: float | None = None) -> None:
+        if ramp_s is not None and not (math.isfinite(ramp_s) and ramp_s > 0):
+            raise ValueError(f"command ramp must be positive, got {ramp_s}")
+        self.ramp_s = ramp_s
         self.limits = limits
         self.lower = np.array(limits.lower, dtype=np.float64)
         self.upper = np.array(limits.upper, dtype=np.float64)
@@ -67,6 +83,8 @@ class Actuators:
         self.position = np.clip(init, self.lower, self.upper)
         self.command = self.position.copy()
         self.rate = np.zeros(N_INPUTS)
+        self.slew = self.rate_limit.copy()
+        """Rate used for the current command: the limit, or the ramp's rate if slower."""
         self.rejected = 0
         """Count of commands refused for being non-finite or of the wrong size."""
         self.saturated = np.zeros(N_INPUTS, dtype=bool)
@@ -89,12 +107,15 @@ class Actuators:
                 cmd, self.lower, self.upper, self.command, self.saturated):
             self.rejected += 1
             return False
+        if self.ramp_s is not None:
+            self.slew = np.minimum(self.rate_limit,
+                                   np.abs(self.command - self.position) / self.ramp_s)
         return True
 
     def advance(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """One step of length ``dt``; returns the (start, end) positions of the step."""
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"actuator step must be positive, got {dt}")
-        actuator_step(self.position, self.command, self.rate_limit, dt,
-                      self._start, self._end, self.rate)
+        actuator_step(self.position, self.command, self.slew, dt,
+                      self._start, self._end, self.rate, self.ramp_s is not None)
         return self._start.copy(), self._end.copy()

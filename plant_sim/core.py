@@ -107,10 +107,12 @@ class PlantCore:
         self.trim = trim_at(eta, self.params)
         if self.config.model is PlantModel.LINEAR:
             dm = design_model(eta, self.params, trim=self.trim)
-            self.sim = LinearPlant.from_design(dm, self.params, self.config.physics_step_s)
+            self.sim = LinearPlant.from_design(dm, self.params, self.config.physics_step_s,
+                                               self.config.sensor_period_s)
         else:
+            # Commands are ramped over the command period (first-order hold; see actuators).
             self.sim = NonlinearPlant(self.trim.x, self.trim.u, self.params,
-                                      self.config.physics_step_s)
+                                      self.config.physics_step_s, self.config.sensor_period_s)
         self.eta0_rad = eta
         self.step = 0
         self.watchdog = WatchdogState.NO_COMMAND_YET

@@ -43,7 +43,7 @@ def _steps_for(duration_s: float, dt: float) -> int:
 
 
 @njit(cache=True)
-def rk4_advance(c, x, pos, cmd, rate_limit, h, n, rate):
+def rk4_advance(c, x, pos, cmd, rate_limit, h, n, rate, ramp):
     """``n`` RK4 steps of plant + actuators under a held command; updates x, pos, rate.
 
     Returns False if the state became non-finite.
@@ -61,7 +61,7 @@ def rk4_advance(c, x, pos, cmd, rate_limit, h, n, rate):
     k4 = np.empty(7)
     xt = np.empty(7)
     for _ in range(n):
-        actuator_step(pos, cmd, rate_limit, h, u0, u1, rate)
+        actuator_step(pos, cmd, rate_limit, h, u0, u1, rate, ramp)
         for i in range(m):
             um[i] = 0.5 * (u0[i] + u1[i])
         rhs_into(c, x, u0, k1)
@@ -86,7 +86,8 @@ class NonlinearPlant:
     """The nonlinear VFA with actuators, integrated by fixed-step RK4."""
 
     def __init__(self, x0, u0, params: VfaParameters = DEFAULT_PARAMS,
-                 physics_step_s: float = DEFAULT_PHYSICS_STEP_S) -> None:
+                 physics_step_s: float = DEFAULT_PHYSICS_STEP_S,
+                 command_ramp_s: float | None = None) -> None:
         if not (math.isfinite(physics_step_s) and 0 < physics_step_s <= 0.05):
             raise ValueError(f"physics step must be in (0, 0.05] s, got {physics_step_s}")
         x = np.asarray(x0, dtype=np.float64)
@@ -96,7 +97,7 @@ class NonlinearPlant:
         self.dt = float(physics_step_s)
         self._c = constants_for(params)
         self._x = x.copy()
-        self.actuators = Actuators(params.actuators, u0)
+        self.actuators = Actuators(params.actuators, u0, command_ramp_s)
         self.t_s = 0.0
         self.steps = 0
 
@@ -116,7 +117,8 @@ class NonlinearPlant:
         x = self._x.copy()
         pos = a.position.copy()
         rate = a.rate.copy()
-        if not rk4_advance(self._c, x, pos, a.command, a.rate_limit, self.dt, n, rate):
+        if not rk4_advance(self._c, x, pos, a.command, a.slew, self.dt, n, rate,
+                           a.ramp_s is not None):
             raise FloatingPointError(
                 f"plant state became non-finite within {duration_s} s after t = {self.t_s:.3f} s")
         self._x = x
@@ -152,7 +154,8 @@ class LinearPlant:
     """x' = A (x - x0) + B (u - u0), exact for piecewise-linear actuator motion."""
 
     def __init__(self, a, b, x0, u0, params: VfaParameters = DEFAULT_PARAMS,
-                 physics_step_s: float = DEFAULT_PHYSICS_STEP_S) -> None:
+                 physics_step_s: float = DEFAULT_PHYSICS_STEP_S,
+                 command_ramp_s: float | None = None) -> None:
         a = np.asarray(a, dtype=float)
         b = np.asarray(b, dtype=float)
         n, m = b.shape
@@ -176,15 +179,17 @@ class LinearPlant:
         self._g0 = e[:n, n:n + m]
         self._g1 = e[:n, n + m:]
         self._dx = np.zeros(n)
-        self.actuators = Actuators(params.actuators, self.u0)
+        self.actuators = Actuators(params.actuators, self.u0, command_ramp_s)
         self.t_s = 0.0
         self.steps = 0
 
     @classmethod
     def from_design(cls, dm, params: VfaParameters = DEFAULT_PARAMS,
-                    physics_step_s: float = DEFAULT_PHYSICS_STEP_S) -> LinearPlant:
+                    physics_step_s: float = DEFAULT_PHYSICS_STEP_S,
+                    command_ramp_s: float | None = None) -> LinearPlant:
         """The linear plant of a ``linearize.DesignModel`` (its full 7-state matrices)."""
-        return cls(dm.A_full, dm.B_full, dm.x_trim, dm.u_trim, params, physics_step_s)
+        return cls(dm.A_full, dm.B_full, dm.x_trim, dm.u_trim, params, physics_step_s,
+                   command_ramp_s)
 
     def set_command(self, u_cmd) -> bool:
         return self.actuators.set_command(u_cmd)

@@ -1,0 +1,236 @@
+"""The autopilot's control and learning logic (pure: measurements in, commands out).
+
+Control law (seed paper eq. (20) in velocity form, irl-notes section 1): with
+e = V - V_cmd and
+
+    full state (Algorithm 1):  z = [x_p'; e]                  (7 entries)
+    output only (Algorithm 2): z_bar = [zeta_u'; zeta_y'; e]  (19 entries, eq. (33))
+
+the control rate is v = -K z (+ exploration e(t) while learning) and the
+command u_p = [delta_ao, delta_ec] integrates it, u_p(k) = u_p(k-1) + v h.
+That needs no trim values, starts bumplessly from the measured actuator
+positions, and cannot wind up: the integrated quantity is the command itself,
+clamped to the actuator limits. Thrust, centre aileron and outer elevator hold
+their values at engagement. A non-finite measurement or result holds the last
+good command.
+
+Gains: ``K0`` (a conservative integral-only gain; K0 = 0 is not admissible,
+irl-notes section 1) until a learned gain is applied; the model-based LQR-PI
+gain in BASELINE mode. A learning result changes the gain only if accepted.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from autopilot.boundary import DESIGN_INPUT_IDX, Measurement
+from autopilot.episode import Episode, EpisodeSettings
+from autopilot.learning.algorithm2 import ParameterizationFilters, measured_cost
+from autopilot.learning.results import GainHolder, LearningResult
+from autopilot.modes import ModeMachine, Outcome
+from hfa_bus import AutopilotMode, LearningPhase
+
+N_DESIGN = 6
+N_CTRL = 2
+
+
+@dataclass(frozen=True)
+class ControlSettings:
+    """Everything the core needs, in the learner's imperial units (see ``from_parameters``)."""
+
+    algorithm: int = 1
+    q_diag: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 10.0)
+    r_diag: tuple[float, ...] = (1.0, 1.0)
+    k0_integral: tuple[float, float] = (0.006, 0.005)
+    excitation_rms: float = 1e-4
+    band_rad_s: tuple[float, float] = (0.2, 5.0)
+    n_sines: int = 30
+    window_s: float = 10.0
+    interval_s: float = 0.04
+    observer_pole: float = -5.0
+    airspeed_min_ft_s: float = 15.0 / 0.3048
+    airspeed_max_ft_s: float = 30.0 / 0.3048
+    steady_error_ft_s: float = 0.05
+    steady_rate_ft_s2: float = 0.02
+    steady_time_s: float = 1.0
+    u_lower: tuple[float, float] = (-0.2, -1.0)
+    u_upper: tuple[float, float] = (0.2, 1.0)
+    seed: int = 0
+    baseline_K: np.ndarray | None = field(default=None, compare=False)
+
+    def n_z(self) -> int:
+        return 7 if self.algorithm == 1 else N_CTRL * N_DESIGN + N_DESIGN + 1
+
+
+class AutopilotCore:
+    """Modes, control law and learning episodes of one autopilot (no clock, no bus)."""
+
+    def __init__(self, settings: ControlSettings, setpoint_ft_s: float = 68.0,
+                 learned_K: np.ndarray | None = None) -> None:
+        self.s = settings
+        n_z = settings.n_z()
+        K0 = np.zeros((N_CTRL, n_z))
+        K0[:, -1] = settings.k0_integral
+        self.K0 = K0
+        self.gain = GainHolder(K0)
+        if learned_K is not None and np.shape(learned_K) == K0.shape:
+            self.gain = GainHolder(learned_K)
+        self.modes = ModeMachine(has_learned_gain=learned_K is not None)
+        self.setpoint_ft_s = float(setpoint_ft_s)
+        self.filters = (ParameterizationFilters(N_DESIGN, N_CTRL, 1, settings.observer_pole)
+                        if settings.algorithm == 2 else None)
+        self.episode: Episode | None = None
+        self.last_result: LearningResult | None = None
+        self.events: list[str] = []
+        self._u: np.ndarray | None = None  # last command, 5 inputs
+        self._engaged = False
+        self._last_t: float | None = None
+        self._steady_since: float | None = None
+        self.tracking_error_ft_s = math.nan
+        self.gain_updates = 0
+        self.episodes = 0
+
+    # -- requests (from MAVLink or tests) -----------------------------------------------
+    def set_setpoint(self, v_ft_s: float) -> Outcome:
+        if not math.isfinite(v_ft_s):
+            return Outcome.refused("setpoint is not a finite number")
+        lo, hi = self.s.airspeed_min_ft_s, self.s.airspeed_max_ft_s
+        if not lo <= v_ft_s <= hi:
+            return Outcome.refused(f"setpoint {v_ft_s:.2f} ft/s outside {lo:.2f}..{hi:.2f} ft/s")
+        self.setpoint_ft_s = float(v_ft_s)
+        self._steady_since = None
+        return Outcome.ok()
+
+    def steady(self) -> tuple[bool, str]:
+        if self._steady_since is None or self._last_t is None:
+            return False, (f"airspeed error {self.tracking_error_ft_s:.3f} ft/s, needs "
+                           f"|e| < {self.s.steady_error_ft_s} ft/s for {self.s.steady_time_s} s")
+        held = self._last_t - self._steady_since
+        if held < self.s.steady_time_s:
+            return False, f"steady for {held:.2f} s of {self.s.steady_time_s} s"
+        return True, ""
+
+    def start_learning(self, t_s: float | None = None) -> Outcome:
+        ok, why = self.steady()
+        outcome = self.modes.request_learning(ok, why)
+        if outcome.accepted:
+            s = self.s
+            k = max(4, 4 * round(s.interval_s / self._h() / 4))
+            n = max(1, round(s.window_s / (k * self._h())))
+            self.episode = Episode(EpisodeSettings(
+                s.algorithm, s.n_z(), N_CTRL, self._h(), k, n, s.excitation_rms, s.band_rad_s,
+                s.n_sines, s.seed + self.episodes), self._last_t or 0.0)
+            self.episodes += 1
+            self.events.append(f"learning started (Algorithm {s.algorithm}, "
+                               f"{self.episode.settings.window_s:.1f} s window)")
+        return outcome
+
+    def stop_learning(self) -> Outcome:
+        if self.episode is None or self.modes.mode is not AutopilotMode.LEARNING:
+            return Outcome.refused("no learning episode is running")
+        self.episode.abort("stopped by request")
+        self.modes.learning_finished(applied=False)
+        self.events.append("learning stopped; previous gain kept")
+        return Outcome.ok()
+
+    def request_baseline(self) -> Outcome:
+        if self.s.baseline_K is None:
+            return Outcome.refused("no model: the baseline LQR-PI needs a design model")
+        return self.modes.request_baseline()
+
+    def request_hold(self) -> Outcome:
+        return self.modes.request_hold()
+
+    # -- learning hand-off --------------------------------------------------------------
+    def pending_solve(self):
+        """(data, Q, R, K0) for the solver once the window is full, else None."""
+        ep = self.episode
+        if ep is None or ep.phase is not LearningPhase.SOLVING or ep.result is not None:
+            return None
+        if self.s.algorithm == 1:
+            Q = np.diag(self.s.q_diag)
+        else:  # model-free cost on the measured error and the control rate
+            Q = measured_cost(N_DESIGN, N_CTRL, 1, error_weight=self.s.q_diag[-1])
+        return ep.data(), Q, np.diag(self.s.r_diag), self.gain.K
+
+    def finish_learning(self, result: LearningResult) -> bool:
+        """Apply an accepted result; keep the gain in use otherwise. Returns applied."""
+        ep = self.episode
+        if ep is None:
+            return False
+        ep.finish(result)
+        self.last_result = result
+        applied = self.gain.offer(result)
+        if applied:
+            self.gain_updates += 1
+            self.events.append(f"learned gain applied ({result.iterations} iterations, "
+                               f"rank {result.rank}/{result.n_unknowns})")
+        else:
+            self.events.append(f"learning rejected: {result.reason}")
+        self.modes.learning_finished(applied)
+        return applied
+
+    # -- the control step ---------------------------------------------------------------
+    def _h(self) -> float:
+        return self._dt if getattr(self, "_dt", None) else 0.01
+
+    def gain_in_use(self) -> np.ndarray:
+        if self.modes.mode is AutopilotMode.BASELINE and self.s.baseline_K is not None:
+            return self.s.baseline_K
+        return self.gain.K
+
+    def sensors_lost(self) -> None:
+        self.modes.sensors_lost()
+        if self.episode is not None and self.episode.phase is LearningPhase.EXCITATION:
+            self.episode.abort("sensors lost")
+            self.events.append("learning aborted: sensors lost")
+        self._engaged = False
+
+    def step(self, m: Measurement) -> np.ndarray | None:
+        """One control step: the 5-input command (imperial), or None if nothing to send."""
+        if not m.is_usable() or (self.s.algorithm == 1 and not m.full_state):
+            return self._u  # hold the last good command
+        if self._last_t is not None:
+            dt = m.t_s - self._last_t
+            if 0 < dt < 1.0:
+                self._dt = dt
+        self.modes.sensors_ok()
+        if not self._engaged:  # bumpless: start from the measured actuator positions
+            self._u = m.u.copy()
+            self._engaged = True
+            if self.filters is not None:
+                self.filters.reset(m.u[list(DESIGN_INPUT_IDX)], [m.x[0]])
+        h = self._h()
+        e = m.x[0] - self.setpoint_ft_s
+        self.tracking_error_ft_s = e
+        u_p = self._u[list(DESIGN_INPUT_IDX)]
+        if self.filters is not None:
+            self.filters.step(m.u[list(DESIGN_INPUT_IDX)], [m.x[0]], h)
+            z = self.filters.z_bar(e)
+        else:
+            z = np.concatenate([m.x_p_dot, [e]])
+        ep = self.episode
+        exploring = ep is not None and ep.phase is LearningPhase.EXCITATION
+        v = -self.gain_in_use() @ z
+        if exploring:
+            v = v + ep.exploration(m.t_s)
+        u_new = np.clip(u_p + v * h, self.s.u_lower, self.s.u_upper)
+        if np.all(np.isfinite(u_new)):
+            self._u[list(DESIGN_INPUT_IDX)] = u_new
+            if exploring:
+                # The identity's v is the rate of u_p; the command integrates v, so the
+                # applied (clamped) increment over h is the v that goes with this z.
+                ep.add_sample(m.t_s, z, (u_new - u_p) / h)
+        # steadiness bookkeeping
+        if abs(e) < self.s.steady_error_ft_s and abs(m.x_dot[0]) < self.s.steady_rate_ft_s2:
+            if self._steady_since is None:
+                self._steady_since = m.t_s
+        else:
+            self._steady_since = None
+        self._last_t = m.t_s
+        return self._u.copy()
+
+    _dt: float | None = None

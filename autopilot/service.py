@@ -1,0 +1,194 @@
+"""The autopilot service: the only part of the autopilot with a clock, a bus and threads.
+
+Each ``Sensors`` message is answered at once with an ``ActuatorCommand``
+echoing its step (lockstep-safe). A data watchdog (no usable sensors for
+``data_timeout_s``) and the plant's liveliness token both drive FAILSAFE.
+Learning solves run on a worker thread, so the control loop never blocks;
+their result is applied (or rejected, with its reason) by the loop thread.
+An applied gain and its diagnostics are persisted atomically in the state
+directory and reloaded at start.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+
+import numpy as np
+
+from autopilot.boundary import command_message, measurement_from_sensors
+from autopilot.core import AutopilotCore
+from autopilot.learning.algorithm1 import solve_policy_iteration
+from autopilot.modes import Outcome
+from autopilot.state_store import StateStore
+from hfa_bus import AutopilotStatus, Bus, Delivery, Keys, MessageQueue, Sensors, publish_message
+
+log = logging.getLogger("autopilot.service")
+GAIN_RECORD = "learned_gain"
+STATUS_PERIOD_S = 0.5
+
+
+def load_learned_gain(store: StateStore, algorithm: int, n_z: int) -> np.ndarray | None:
+    """The persisted learned gain for this algorithm and size, or None."""
+    rec = store.load(GAIN_RECORD)
+    if rec.error:
+        log.warning("learned gain not loaded: %s", rec.error)
+    data = rec.data
+    if not data or data.get("algorithm") != algorithm:
+        return None
+    K = np.array(data.get("K", []), dtype=float)
+    if K.shape != (2, n_z) or not np.all(np.isfinite(K)):
+        log.warning("stored learned gain has the wrong shape or is not finite; ignored")
+        return None
+    return K
+
+
+class AutopilotService:
+    """Runs an ``AutopilotCore`` on a bus; ``run()`` blocks until ``stop()``."""
+
+    def __init__(self, bus: Bus, core: AutopilotCore, vehicle: str, store: StateStore,
+                 clock: Callable[[], float] = time.monotonic,
+                 data_timeout_s: float = 0.5) -> None:
+        self.bus = bus
+        self.core = core
+        self.keys = Keys(vehicle)
+        self.store = store
+        self.clock = clock
+        self.data_timeout_s = data_timeout_s
+        self.lock = threading.RLock()
+        """Guards ``core``: MAVLink handlers call in from other threads."""
+        self._stop = threading.Event()
+        self._sensors = MessageQueue(bus, self.keys.sensors, Sensors)
+        self._token = bus.declare_liveliness(self.keys.alive_autopilot)
+        self._plant_alive = False
+        self._watch = bus.watch_liveliness(self.keys.alive_plant, self._on_plant_liveliness)
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="irl-solve")
+        self._future: Future | None = None
+        self._last_sensor_wall = -math.inf
+        self._last_status_wall = -math.inf
+        self.last_step = 0
+        self.last_time_ns = 0
+        self.event_log: list[str] = []
+        self.on_event: Callable[[str], None] | None = None
+
+    # -- liveliness ---------------------------------------------------------------------
+    def _on_plant_liveliness(self, _key: str, alive: bool) -> None:
+        self._plant_alive = alive
+        if not alive:
+            with self.lock:
+                self.core.sensors_lost()
+            self._emit("plant lost (liveliness): failsafe")
+
+    @property
+    def plant_alive(self) -> bool:
+        return self._plant_alive
+
+    # -- requests -----------------------------------------------------------------------
+    def start_learning(self) -> Outcome:
+        with self.lock:
+            if not self._plant_alive and self.clock() - self._last_sensor_wall > 1.0:
+                return Outcome.refused("no plant: learning needs live sensors")
+            return self.core.start_learning()
+
+    # -- loop ---------------------------------------------------------------------------
+    def stop(self) -> None:
+        self._stop.set()
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for h in (self._sensors, self._token, self._watch):
+            h.close()
+
+    def _emit(self, text: str) -> None:
+        self.event_log.append(text)
+        log.info("%s", text)
+        if self.on_event is not None:
+            try:
+                self.on_event(text)
+            except Exception:  # a listener must never break the loop
+                log.exception("event listener failed")
+
+    def run(self, max_wall_s: float | None = None) -> None:
+        t_end = None if max_wall_s is None else self.clock() + max_wall_s
+        while not self._stop.is_set() and (t_end is None or self.clock() < t_end):
+            msg = self._sensors.get(timeout=0.05)
+            now = self.clock()
+            if msg is not None:
+                self._on_sensors(msg, now)
+            elif now - self._last_sensor_wall > self.data_timeout_s:
+                with self.lock:
+                    was = self.core.modes.mode
+                    self.core.sensors_lost()
+                    if self.core.modes.mode is not was:
+                        self._emit(f"no sensors for {self.data_timeout_s:.1f} s: failsafe")
+            self._service_learning()
+            self._drain_events()
+            if now - self._last_status_wall >= STATUS_PERIOD_S:
+                self._publish_status()
+                self._last_status_wall = now
+
+    def _on_sensors(self, msg: Sensors, now: float) -> None:
+        m = measurement_from_sensors(msg)
+        with self.lock:
+            u = self.core.step(m)
+        if u is not None and m.is_usable():
+            self._last_sensor_wall = now
+        self.last_step, self.last_time_ns = msg.step, msg.time_ns
+        if u is not None:
+            publish_message(self.bus, self.keys, command_message(msg.step, msg.time_ns, u),
+                            delivery=Delivery.LOCKSTEP)
+
+    def _service_learning(self) -> None:
+        with self.lock:
+            if self._future is None:
+                job = self.core.pending_solve()
+                if job is not None:
+                    data, Q, R, K0 = job
+                    self._future = self._pool.submit(solve_policy_iteration, data, Q, R, K0)
+                return
+            if not self._future.done():
+                return
+            fut, self._future = self._future, None
+            try:
+                result = fut.result()
+            except Exception as exc:  # the solver must not take the autopilot down
+                log.exception("learning solver failed")
+                self.core.episode.abort(f"solver error: {exc}")
+                self.core.modes.learning_finished(applied=False)
+                self._emit(f"learning rejected: solver error: {exc}")
+                return
+            applied = self.core.finish_learning(result)
+            if applied:
+                self._persist(result)
+
+    def _persist(self, result) -> None:
+        core = self.core
+        record = {
+            "algorithm": core.s.algorithm, "K": np.asarray(result.K).tolist(),
+            "iterations": result.iterations, "rank": result.rank,
+            "n_unknowns": result.n_unknowns, "condition_number": result.condition_number,
+            "residual": result.residual, "n_intervals": result.n_intervals,
+            "saved_wall_time": time.time(),
+        }
+        try:
+            self.store.save(GAIN_RECORD, record)
+        except Exception as exc:
+            self._emit(f"learned gain NOT persisted: {exc}")
+
+    def _drain_events(self) -> None:
+        with self.lock:
+            events, self.core.events = self.core.events, []
+        for e in events:
+            self._emit(e)
+
+    def _publish_status(self) -> None:
+        with self.lock:
+            core = self.core
+            phase = core.episode.phase if core.episode is not None else 0
+            msg = AutopilotStatus(self.last_step, self.last_time_ns, core.modes.mode, phase,
+                                  core.setpoint_ft_s * 0.3048, core.gain_updates)
+        publish_message(self.bus, self.keys, msg)
