@@ -195,3 +195,38 @@ def test_parameters_reject_non_finite_and_bad_limits():
         ActuatorLimits(lower=(0, 0, 0, 0, 0), upper=(1, 1, 1, 1, -1))
     with pytest.raises(ValueError):
         ActuatorLimits(rate=(1.0, 1.0, 0.0, 1.0, 1.0))
+
+
+def test_ramped_commands_make_the_sampled_data_exact_for_the_design_model():
+    """With ramped commands z = [x_p'; e] obeys z' = A z + B v exactly between samples."""
+    from scipy.linalg import expm
+
+    tp = trim_at(math.radians(5.0))
+    dm = design_model(tp.eta_rad, trim=tp)
+    a_full = dm.A_full.copy()
+    a_full[:, 2] = 0.0  # the design model drops the altitude
+    lin = LinearPlant(a_full, dm.B_full, tp.x, tp.u, command_ramp_s=0.01)
+    a = np.zeros((7, 7))
+    a[:6, :6] = dm.A
+    a[6, :6] = dm.C
+    b = np.vstack([dm.B, np.zeros((1, 2))])
+    big = np.zeros((9, 9))
+    big[:7, :7] = a
+    big[:7, 7:] = b
+    e = expm(big * 0.01)
+    rng = np.random.default_rng(0)
+    u = tp.u.copy()
+    idx = [0, 1, 3, 4, 5, 6]
+    zs, vs = [], []
+    for _ in range(100):
+        zs.append(np.concatenate([lin.x_dot[idx], [lin.x[0] - tp.x[0]]]))
+        v = rng.normal(size=2) * 1e-3
+        vs.append(v)
+        u[[2, 3]] += v * 0.01
+        lin.set_command(u)
+        lin.advance(0.01)
+    z, v = np.array(zs), np.array(vs)
+    pred = z[:-1] @ e[:7, :7].T + v[:-1] @ e[:7, 7:].T
+    scale = np.abs(np.diff(z, axis=0)).max(axis=0)
+    assert np.max(np.abs(z[1:] - pred) / scale) < 1e-9
+    np.testing.assert_allclose(lin.u_rate[[2, 3]], v[-1], rtol=1e-9)

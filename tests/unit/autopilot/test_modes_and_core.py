@@ -1,0 +1,103 @@
+"""The autopilot's pure mode machine and control core (issue 4)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from autopilot.boundary import command_message, measurement_from_sensors
+from autopilot.core import AutopilotCore, ControlSettings
+from autopilot.modes import ModeMachine
+from hfa_bus import AutopilotMode, MeasurementMode
+from plant_sim.boundary import command_to_imperial, sensors_message
+from plant_sim.simulate import NonlinearPlant
+from plant_sim.trim import trim_at
+
+
+def test_learning_is_refused_without_a_plant_and_while_not_steady():
+    mm = ModeMachine()
+    out = mm.request_learning(steady=True)
+    assert not out.accepted and "no plant" in out.reason
+    mm.sensors_ok()
+    assert mm.mode is AutopilotMode.HOLD
+    out = mm.request_learning(steady=False, steady_reason="airspeed error 2 ft/s")
+    assert not out.accepted and "not steady" in out.reason
+    assert mm.mode is AutopilotMode.HOLD
+
+
+def test_rejected_learning_returns_to_the_previous_mode_and_accepted_goes_to_learned_hold():
+    mm = ModeMachine()
+    mm.sensors_ok()
+    assert mm.request_learning(steady=True).accepted
+    mm.learning_finished(applied=False)
+    assert mm.mode is AutopilotMode.HOLD
+    assert mm.request_learning(steady=True).accepted
+    mm.learning_finished(applied=True)
+    assert mm.mode is AutopilotMode.HOLD_LEARNED
+    mm.sensors_lost()
+    assert mm.mode is AutopilotMode.FAILSAFE
+    mm.sensors_ok()
+    assert mm.mode is AutopilotMode.HOLD_LEARNED
+
+
+def _fly(core, plant, steps):
+    for k in range(steps):
+        msg = sensors_message(k, k * 10_000_000, MeasurementMode.FULL_STATE, plant.x,
+                              plant.x_dot, plant.u, plant.u_rate)
+        u = core.step(measurement_from_sensors(msg))
+        plant.set_command(command_to_imperial(command_message(k, msg.time_ns, u)))
+        plant.advance(0.01)
+
+
+def test_core_holds_trim_bumplessly_and_answers_every_step():
+    tp = trim_at(math.radians(5.0))
+    plant = NonlinearPlant(tp.x, tp.u, command_ramp_s=0.01)
+    core = AutopilotCore(ControlSettings())
+    _fly(core, plant, 300)
+    assert core.modes.mode is AutopilotMode.HOLD
+    assert abs(plant.x[0] - 68.0) < 1e-6
+    np.testing.assert_allclose(plant.u, tp.u, atol=1e-9)
+    assert core.steady()[0]
+
+
+def test_bad_setpoints_are_refused_and_change_nothing():
+    core = AutopilotCore(ControlSettings())
+    for bad in (math.nan, math.inf, 10.0, 500.0):
+        out = core.set_setpoint(bad)
+        assert not out.accepted and out.reason
+    assert core.setpoint_ft_s == 68.0
+    assert core.set_setpoint(73.0).accepted and core.setpoint_ft_s == 73.0
+
+
+def test_non_finite_measurements_hold_the_last_good_command():
+    tp = trim_at(math.radians(5.0))
+    plant = NonlinearPlant(tp.x, tp.u, command_ramp_s=0.01)
+    core = AutopilotCore(ControlSettings())
+    _fly(core, plant, 10)
+    good = core.step(measurement_from_sensors(sensors_message(
+        10, 100_000_000, MeasurementMode.FULL_STATE, plant.x, plant.x_dot, plant.u,
+        plant.u_rate)))
+    x_bad = plant.x.copy()
+    x_bad[1] = math.nan
+    held = core.step(measurement_from_sensors(sensors_message(
+        11, 110_000_000, MeasurementMode.FULL_STATE, x_bad, plant.x_dot, plant.u,
+        plant.u_rate)))
+    np.testing.assert_array_equal(held, good)
+
+
+def test_baseline_needs_a_model_and_a_rejection_keeps_the_gain():
+    from autopilot.learning.results import LearningResult
+
+    core = AutopilotCore(ControlSettings())
+    assert not core.request_baseline().accepted
+    K_before = core.gain.K
+    bad = LearningResult(accepted=False, reason="rank 35/42", reason_code="rank", K=None,
+                         P=None, iterations=0, converged=False)
+    core.modes.sensors_ok()
+    core._steady_since, core._last_t = 0.0, 5.0
+    assert core.start_learning().accepted
+    core.episode.phase = core.episode.phase.SOLVING
+    assert not core.finish_learning(bad)
+    np.testing.assert_array_equal(core.gain.K, K_before)
+    assert core.modes.mode is AutopilotMode.HOLD
