@@ -1,0 +1,30 @@
+"""``hfa-gcs`` / ``python -m gcs_tools``: dispatch ``<command> [args]`` to the command module."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+from gcs_tools import COMMANDS
+
+USAGE = f"usage: hfa-gcs {{{','.join(COMMANDS)}}} ... (hfa-gcs COMMAND --help for details)"
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(USAGE)
+        return 0 if argv else 2
+    command, rest = argv[0], argv[1:]
+    if command not in COMMANDS:
+        print(f"hfa-gcs: error: unknown command {command!r}; {USAGE}", file=sys.stderr)
+        return 2
+    module = importlib.import_module(f"gcs_tools.{command}")
+    try:
+        return module.main(rest)
+    except SystemExit as exc:  # --help
+        return exc.code if isinstance(exc.code, int) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
