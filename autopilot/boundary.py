@@ -12,12 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hfa_bus import ActuatorCommand, Sensors, SensorValid
+from hfa_bus import ActuatorCommand, SensorBurst, Sensors, SensorValid
 from hfa_bus.messages import (
     ACTUATOR_FIELDS,
     ACTUATOR_RATE_FIELDS,
     STATE_DERIVATIVE_FIELDS,
     STATE_FIELDS,
+    burst_field,
 )
 from hfa_bus.units import FT_TO_M, LBF_TO_N, M_TO_FT
 
@@ -103,3 +104,35 @@ def m_s_to_ft_s(v_m_s: float) -> float:
 
 __all__ = ["Measurement", "measurement_from_sensors", "command_message", "ft_s_to_m_s",
            "m_s_to_ft_s", "DESIGN_STATE_IDX", "DESIGN_INPUT_IDX", "SensorValid"]
+
+
+@dataclass(frozen=True)
+class Burst:
+    """The sub-samples of one sensor period (``SensorBurst``) in imperial units.
+
+    ``airspeed_ft_s`` (n,) and ``x_dot`` (n, 7); sample j is at
+    ``t - (n - 1 - j) h_sub_s`` with the last at the ``Sensors`` time.
+    """
+
+    step: int
+    h_sub_s: float
+    airspeed_ft_s: np.ndarray
+    x_dot: np.ndarray
+
+    def samples_for(self, m: Measurement) -> list[tuple[float, np.ndarray]] | None:
+        """[(V_j, x_dot_j)] for the step of ``m``, or None if they do not belong to it."""
+        n = len(self.airspeed_ft_s)
+        if self.step != m.step or n == 0 or not np.all(np.isfinite(self.airspeed_ft_s)):
+            return None
+        if m.full_state and not np.all(np.isfinite(self.x_dot)):
+            return None
+        return [(float(self.airspeed_ft_s[j]), self.x_dot[j]) for j in range(n)]
+
+
+def burst_from_message(msg: SensorBurst) -> Burst:
+    """Convert a ``SensorBurst`` (SI) to a ``Burst`` (imperial)."""
+    n = int(msg.n_samples)
+    v = np.array([getattr(msg, burst_field(j, "airspeed_m_s")) for j in range(n)]) * M_TO_FT
+    xd = np.array([[getattr(msg, burst_field(j, f)) for f in STATE_DERIVATIVE_FIELDS]
+                   for j in range(n)]).reshape(n, 7) * _STATE_FROM_SI
+    return Burst(msg.step, msg.sample_period_ns * 1e-9, v, xd)

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from autopilot.boundary import DESIGN_INPUT_IDX, Measurement
+from autopilot.boundary import DESIGN_INPUT_IDX, DESIGN_STATE_IDX, Burst, Measurement
 from autopilot.episode import Episode, EpisodeSettings
 from autopilot.learning.algorithm2 import ParameterizationFilters, measured_cost
 from autopilot.learning.results import GainHolder, LearningResult
@@ -100,6 +100,8 @@ class AutopilotCore:
         lo, hi = self.s.airspeed_min_ft_s, self.s.airspeed_max_ft_s
         if not lo <= v_ft_s <= hi:
             return Outcome.refused(f"setpoint {v_ft_s:.2f} ft/s outside {lo:.2f}..{hi:.2f} ft/s")
+        if self.modes.mode is AutopilotMode.LEARNING:
+            return Outcome.refused("learning in progress: the setpoint is held until it ends")
         self.setpoint_ft_s = float(v_ft_s)
         self._steady_since = None
         return Outcome.ok()
@@ -118,7 +120,7 @@ class AutopilotCore:
         outcome = self.modes.request_learning(ok, why)
         if outcome.accepted:
             s = self.s
-            k = max(4, 4 * round(s.interval_s / self._h() / 4))
+            k = max(1, round(s.interval_s / self._h()))
             n = max(1, round(s.window_s / (k * self._h())))
             self.episode = Episode(EpisodeSettings(
                 s.algorithm, s.n_z(), N_CTRL, self._h(), k, n, s.excitation_rms, s.band_rad_s,
@@ -189,8 +191,13 @@ class AutopilotCore:
             self.events.append("learning aborted: sensors lost")
         self._engaged = False
 
-    def step(self, m: Measurement) -> np.ndarray | None:
-        """One control step: the 5-input command (imperial), or None if nothing to send."""
+    def step(self, m: Measurement, burst: Burst | None = None) -> np.ndarray | None:
+        """One control step: the 5-input command (imperial), or None if nothing to send.
+
+        ``burst`` holds the sub-samples of the step that just ended (``SensorBurst``);
+        without it the step is one panel from its two end samples (trapezoid: far less
+        accurate learning, see ``learning.panels``).
+        """
         if not m.is_usable() or (self.s.algorithm == 1 and not m.full_state):
             return self._u  # hold the last good command
         if self._last_t is not None:
@@ -198,32 +205,31 @@ class AutopilotCore:
             if 0 < dt < 1.0:
                 self._dt = dt
         self.modes.sensors_ok()
+        idx = list(DESIGN_INPUT_IDX)
         if not self._engaged:  # bumpless: start from the measured actuator positions
             self._u = m.u.copy()
             self._engaged = True
+            self._prev = None
             if self.filters is not None:
-                self.filters.reset(m.u[list(DESIGN_INPUT_IDX)], [m.x[0]])
+                self.filters.reset(m.u[idx], [m.x[0]])
         h = self._h()
         e = m.x[0] - self.setpoint_ft_s
         self.tracking_error_ft_s = e
-        u_p = self._u[list(DESIGN_INPUT_IDX)]
-        if self.filters is not None:
-            self.filters.step(m.u[list(DESIGN_INPUT_IDX)], [m.x[0]], h)
-            z = self.filters.z_bar(e)
-        else:
-            z = np.concatenate([m.x_p_dot, [e]])
+        Z_step = self._panel_samples(m, burst, e)
+        z = Z_step[-1]
         ep = self.episode
+        if (ep is not None and self._prev is not None and m.step == self._prev[0] + 1
+                and ep.phase is LearningPhase.EXCITATION and self._prev[2]):
+            h_sub = (burst.h_sub_s if burst is not None and len(Z_step) > 2 else h)
+            ep.add_step(m.step, Z_step, m.u_rate[idx], h_sub)
         exploring = ep is not None and ep.phase is LearningPhase.EXCITATION
         v = -self.gain_in_use() @ z
         if exploring:
             v = v + ep.exploration(m.t_s)
+        u_p = self._u[idx]
         u_new = np.clip(u_p + v * h, self.s.u_lower, self.s.u_upper)
         if np.all(np.isfinite(u_new)):
-            self._u[list(DESIGN_INPUT_IDX)] = u_new
-            if exploring:
-                # The identity's v is the rate of u_p; the command integrates v, so the
-                # applied (clamped) increment over h is the v that goes with this z.
-                ep.add_sample(m.t_s, z, (u_new - u_p) / h)
+            self._u[idx] = u_new
         # steadiness bookkeeping
         if abs(e) < self.s.steady_error_ft_s and abs(m.x_dot[0]) < self.s.steady_rate_ft_s2:
             if self._steady_since is None:
@@ -231,6 +237,39 @@ class AutopilotCore:
         else:
             self._steady_since = None
         self._last_t = m.t_s
+        self._prev = (m.step, z, exploring, m.u[idx].copy())
         return self._u.copy()
 
+    def _panel_samples(self, m: Measurement, burst: Burst | None, e: float) -> np.ndarray:
+        """z (or z_bar) at the start of the step just ended, its sub-samples, and now.
+
+        Advances the Algorithm 2 filters through the sub-samples (the actuators ramp
+        linearly between the measured positions at the two ends).
+        """
+        idx = list(DESIGN_INPUT_IDX)
+        subs = burst.samples_for(m) if burst is not None else None
+        v_cmd = self.setpoint_ft_s
+        rows = []
+        if self.filters is None:
+            if subs is not None:
+                for V_j, xd_j in subs:
+                    rows.append(np.concatenate([xd_j[list(DESIGN_STATE_IDX)], [V_j - v_cmd]]))
+            else:
+                rows.append(np.concatenate([m.x_p_dot, [e]]))
+        else:
+            u_end = m.u[idx]
+            u_start = self._prev[3] if self._prev is not None else u_end
+            if subs is not None:
+                n = len(subs)
+                for j, (V_j, _) in enumerate(subs):
+                    self.filters.step(u_start + (u_end - u_start) * (j + 1) / n, [V_j],
+                                      burst.h_sub_s)
+                    rows.append(self.filters.z_bar(V_j - v_cmd))
+            else:
+                self.filters.step(u_end, [m.x[0]], self._h())
+                rows.append(self.filters.z_bar(e))
+        start = self._prev[1] if self._prev is not None else rows[0]
+        return np.vstack([start, *rows])
+
     _dt: float | None = None
+    _prev: tuple | None = None

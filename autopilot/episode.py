@@ -3,8 +3,9 @@
 Phases (``hfa_bus.LearningPhase``): EXCITATION -> SOLVING -> APPLIED | REJECTED.
 
 During EXCITATION the exploration signal e(t) is added to the control rate
-v = -K0 z + e (the paper's "v = -K0 z + e") and every control sample
-(t, z, v) goes to an ``IntervalAccumulator`` (O(interval) memory). The
+v = -K0 z + e (the paper's "v = -K0 z + e") and every control step, with its
+sub-samples, goes to a ``PanelAccumulator`` (O(interval) memory; see
+``learning.panels`` for why whole steps are the quadrature panels). The
 learning v is the MEASURED actuator rate of u_p = [delta_ao, delta_ec], which
 equals the commanded rate unless a rate limit bites (irl-notes section 2).
 When the window is full the episode hands the data to a solver; the caller
@@ -17,8 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from autopilot.learning.accumulator import IntervalAccumulator, IrlData
+from autopilot.learning.accumulator import IrlData
 from autopilot.learning.excitation import SumOfSines, sum_of_sines
+from autopilot.learning.panels import PanelAccumulator
 from hfa_bus import LearningPhase
 
 
@@ -29,8 +31,8 @@ class EpisodeSettings:
     algorithm: int
     n_z: int
     m: int
-    sample_step_s: float
-    samples_per_interval: int
+    control_step_s: float
+    steps_per_interval: int
     n_intervals: int
     excitation_rms: float
     band_rad_s: tuple[float, float]
@@ -39,7 +41,7 @@ class EpisodeSettings:
 
     @property
     def window_s(self) -> float:
-        return self.n_intervals * self.samples_per_interval * self.sample_step_s
+        return self.n_intervals * self.steps_per_interval * self.control_step_s
 
 
 class Episode:
@@ -51,8 +53,7 @@ class Episode:
         self.phase = LearningPhase.EXCITATION
         self.excitation: SumOfSines = sum_of_sines(
             s.m, n_sines=s.n_sines, band_rad_s=s.band_rad_s, rms=s.excitation_rms, seed=s.seed)
-        self.acc = IntervalAccumulator(s.n_z, s.m, s.samples_per_interval, s.sample_step_s,
-                                       max_intervals=s.n_intervals)
+        self.acc = PanelAccumulator(s.n_z, s.m, s.steps_per_interval, s.n_intervals)
         self.result = None
         self.reason = ""
 
@@ -69,11 +70,11 @@ class Episode:
             return 1.0
         return min(1.0, self.acc.n_intervals / self.settings.n_intervals)
 
-    def add_sample(self, t_s: float, z, v_measured) -> bool:
-        """Accumulate one sample; True when the window just became full."""
+    def add_step(self, step: int, Z, v_measured, h_sub: float) -> bool:
+        """Accumulate one control step (samples ``Z`` start..end); True when the window filled."""
         if self.phase is not LearningPhase.EXCITATION:
             return False
-        self.acc.add(t_s - self.t0_s, z, v_measured)
+        self.acc.add_step(step, Z, v_measured, h_sub)
         if self.acc.full:
             self.phase = LearningPhase.SOLVING
             return True

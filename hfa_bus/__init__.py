@@ -3,7 +3,8 @@
 Messages (each defined once in :mod:`hfa_bus.messages`; SI units, float64,
 fixed little-endian layout)::
 
-    Sensors, ActuatorCommand, PlantStatus, GroundTruth, SimControl, AutopilotStatus
+    Sensors, SensorBurst, ActuatorCommand, PlantStatus, GroundTruth, SimControl,
+    AutopilotStatus
 
 Codec (pure)::
 
@@ -50,6 +51,7 @@ from hfa_bus.messages import (
     MeasurementMode,
     PlantModel,
     PlantStatus,
+    SensorBurst,
     Sensors,
     SensorValid,
     SimAction,
@@ -68,6 +70,7 @@ __all__ = [
     "DecodeError", "DecodeReason", "Delivery", "DropCounter", "EncodeError", "GroundTruth",
     "Handle", "InvalidVehicleName", "Keys", "LearningPhase", "MeasurementMode", "MemoryBus",
     "MemoryNetwork", "MessageQueue", "PlantModel", "PlantStatus", "SensorValid", "Sensors",
-    "SimAction", "SimControl", "SyncMode", "WatchdogState", "ZenohBus", "ZenohConfig",
+    "SensorBurst", "SimAction", "SimControl", "SyncMode", "WatchdogState", "ZenohBus",
+    "ZenohConfig",
     "decode", "encode", "open_with_retry", "publish_message", "subscribe_messages",
 ]

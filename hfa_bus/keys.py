@@ -18,6 +18,7 @@ from hfa_bus.messages import (
     AutopilotStatus,
     GroundTruth,
     PlantStatus,
+    SensorBurst,
     Sensors,
     SimControl,
     spec,
@@ -74,6 +75,10 @@ class Keys:
     @property
     def sensors(self) -> str:
         return self.topic(Sensors)
+
+    @property
+    def sensor_burst(self) -> str:
+        return self.topic(SensorBurst)
 
     @property
     def actuator_cmd(self) -> str:

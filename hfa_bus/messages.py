@@ -493,3 +493,52 @@ class AutopilotStatus:
     learning_phase: LearningPhase = u32_enum(LearningPhase, "learning episode phase")
     airspeed_setpoint_m_s: float = f64("m/s", "airspeed setpoint", 0.0, 200.0)
     gain_updates: int = u64("-", "learned gains applied since start")
+
+
+BURST_MAX_SAMPLES = 8
+"""Room for this many sub-samples in a ``SensorBurst`` (the plant sends its physics steps)."""
+BURST_SIGNALS = ("airspeed_m_s",) + STATE_DERIVATIVE_FIELDS
+"""Signals of each ``SensorBurst`` sub-sample, in this order."""
+
+
+def burst_field(j: int, signal: str) -> str:
+    """Name of ``signal`` in sub-sample ``j`` of a ``SensorBurst`` (e.g. ``s0_airspeed_m_s``)."""
+    return f"s{j}_{signal}"
+
+
+def _burst_namespace() -> dict:
+    """Class body of ``SensorBurst``: header, counts, then BURST_MAX_SAMPLES x BURST_SIGNALS."""
+    ns: dict = {
+        "__doc__": (
+            "Sub-samples of the sensor period that just ended, at the plant's physics step.\n\n"
+            "Published just before the ``Sensors`` message of the same step. Sub-sample j of\n"
+            "``n_samples`` is taken at ``time_ns - (n_samples - 1 - j) * sample_period_ns``, so\n"
+            "the last one coincides with ``Sensors``; unused slots are NaN. An autopilot that\n"
+            "integrates data over the control period (the IRL learner) uses them: within one\n"
+            "command period the actuator rate is constant and the signals are smooth, so a\n"
+            "rule over these points is exact to high order. Output-only mode: only\n"
+            "the airspeed is valid, derivatives are NaN."),
+        "__annotations__": {},
+        "__module__": __name__,
+    }
+    ann = ns["__annotations__"]
+
+    def add(name: str, typ: type, value: Any) -> None:
+        ann[name] = typ
+        ns[name] = value
+
+    add("step", int, _step(""))
+    add("time_ns", int, _time_ns())
+    add("n_samples", int, _wire("u32", "-", "sub-samples in use", 0, BURST_MAX_SAMPLES))
+    add("sample_period_ns", int, _wire("u32", "ns", "time between sub-samples", 0, 2**32 - 1))
+    for j in range(BURST_MAX_SAMPLES):
+        for sig in BURST_SIGNALS:
+            unit, meaning, lo, hi = _SIGNALS[sig]
+            add(burst_field(j, sig), float,
+                _wire("f64", unit, f"sub-sample {j}: {meaning}", lo, hi))
+    return ns
+
+
+SensorBurst = message(type_id=7, key="sensor_burst", direction="plant -> autopilot",
+                      step="the Sensors step whose period these sub-samples cover")(
+    type("SensorBurst", (), _burst_namespace()))

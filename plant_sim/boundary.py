@@ -8,6 +8,8 @@ converts units.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from hfa_bus import (
@@ -16,9 +18,15 @@ from hfa_bus import (
     ActuatorCommand,
     GroundTruth,
     MeasurementMode,
+    SensorBurst,
     Sensors,
 )
-from hfa_bus.messages import ACTUATOR_FIELDS
+from hfa_bus.messages import (
+    ACTUATOR_FIELDS,
+    BURST_MAX_SAMPLES,
+    STATE_DERIVATIVE_FIELDS,
+    burst_field,
+)
 from hfa_bus.units import FT_TO_M, LBF_TO_N
 
 STATE_TO_SI = np.array([FT_TO_M, 1.0, FT_TO_M, 1.0, 1.0, 1.0, 1.0])
@@ -56,3 +64,27 @@ def command_to_imperial(cmd: ActuatorCommand) -> np.ndarray:
     """The commanded input u (imperial) of an ``ActuatorCommand``."""
     return np.array([getattr(cmd, f) for f in ACTUATOR_FIELDS]) / INPUT_TO_SI
 
+
+
+def burst_message(step: int, time_ns: int, mode: MeasurementMode, substeps: np.ndarray,
+                  sample_period_ns: int) -> SensorBurst:
+    """A ``SensorBurst`` from the physics sub-steps (rows [x (7), x_dot (7)], imperial).
+
+    Output-only mode keeps the airspeed and sends NaN derivatives; unused slots are NaN.
+    """
+    n = min(len(substeps), BURST_MAX_SAMPLES)
+    values: dict[str, float] = {}
+    for j in range(BURST_MAX_SAMPLES):
+        if j < n:
+            row = substeps[len(substeps) - n + j]
+            values[burst_field(j, "airspeed_m_s")] = float(row[0] * FT_TO_M)
+            xd = row[7:] * STATE_TO_SI
+            if mode is MeasurementMode.OUTPUT_ONLY:
+                xd = np.full(7, np.nan)
+        else:
+            values[burst_field(j, "airspeed_m_s")] = math.nan
+            xd = np.full(7, np.nan)
+        for name, v in zip(STATE_DERIVATIVE_FIELDS, xd, strict=True):
+            values[burst_field(j, name)] = float(v)
+    return SensorBurst(step=step, time_ns=time_ns, n_samples=n,
+                       sample_period_ns=sample_period_ns, **values)

@@ -24,12 +24,19 @@ from hfa_bus import (
     MeasurementMode,
     PlantModel,
     PlantStatus,
+    SensorBurst,
     Sensors,
     SyncMode,
     WatchdogState,
 )
 from hfa_bus.messages import ACTUATOR_WATCHDOG_S, DEFAULT_LOCKSTEP_TIMEOUT_S
-from plant_sim.boundary import command_to_imperial, ground_truth_message, sensors_message
+from hfa_bus.units import M_TO_FT
+from plant_sim.boundary import (
+    burst_message,
+    command_to_imperial,
+    ground_truth_message,
+    sensors_message,
+)
 from plant_sim.linearize import design_model
 from plant_sim.params import DEFAULT_PARAMS, Variant
 from plant_sim.simulate import DEFAULT_PHYSICS_STEP_S, LinearPlant, NonlinearPlant
@@ -113,6 +120,7 @@ class PlantCore:
             # Commands are ramped over the command period (first-order hold; see actuators).
             self.sim = NonlinearPlant(self.trim.x, self.trim.u, self.params,
                                       self.config.physics_step_s, self.config.sensor_period_s)
+        self.sim.record_substeps = True  # for the SensorBurst of every period
         self.eta0_rad = eta
         self.step = 0
         self.watchdog = WatchdogState.NO_COMMAND_YET
@@ -161,19 +169,39 @@ class PlantCore:
         self.step += 1
 
     # -- outputs -------------------------------------------------------------------------
+    def _noise_std(self) -> np.ndarray | None:
+        """Sensor noise std per state (imperial; V in ft/s) for x and x_dot, or None."""
+        c = self.config
+        if not (c.noise_airspeed_m_s or c.noise_angle_rad or c.noise_rate_rad_s):
+            return None
+        return np.array([c.noise_airspeed_m_s * M_TO_FT, c.noise_angle_rad, 0.0,
+                         c.noise_angle_rad, c.noise_rate_rad_s, c.noise_angle_rad,
+                         c.noise_rate_rad_s])
+
     def sensors(self) -> Sensors:
         """The measured signals of the current step (noise added if configured)."""
         x, x_dot = self.sim.x, self.sim.x_dot
         c = self.config
-        if c.noise_airspeed_m_s or c.noise_angle_rad or c.noise_rate_rad_s:
-            # Noise std per state in imperial units (V in ft/s) for x and x_dot alike.
-            std = np.array([c.noise_airspeed_m_s / 0.3048, c.noise_angle_rad, 0.0,
-                            c.noise_angle_rad, c.noise_rate_rad_s, c.noise_angle_rad,
-                            c.noise_rate_rad_s])
+        std = self._noise_std()
+        if std is not None:
             x = x + std * self._rng.standard_normal(7)
             x_dot = x_dot + std * self._rng.standard_normal(7)
         return sensors_message(self.step, self.time_ns, c.measurement, x, x_dot,
                                self.sim.u, self.sim.u_rate)
+
+    def burst(self) -> SensorBurst:
+        """The physics sub-samples of the period that ended at this step (none at step 0).
+
+        Noise, if configured, is added as for ``sensors``, independently per sub-sample.
+        """
+        sub = self.sim.substeps.copy()
+        c = self.config
+        std = self._noise_std()
+        if len(sub) and std is not None:
+            sub[:, :7] += std * self._rng.standard_normal(sub[:, :7].shape)
+            sub[:, 7:] += std * self._rng.standard_normal(sub[:, 7:].shape)
+        return burst_message(self.step, self.time_ns, c.measurement, sub,
+                             round(c.physics_step_s * 1e9))
 
     def ground_truth(self) -> GroundTruth:
         return ground_truth_message(self.step, self.time_ns, self.sim.x, self.sim.x_dot,

@@ -86,6 +86,8 @@ class PlantService:
 
     # -- publishing -------------------------------------------------------------------
     def _publish_step(self) -> None:
+        # The burst first: an autopilot answering Sensors at once then has its sub-samples.
+        publish_message(self.bus, self.keys, self.core.burst(), delivery=self._delivery)
         publish_message(self.bus, self.keys, self.core.sensors(), delivery=self._delivery)
         publish_message(self.bus, self.keys, self.core.ground_truth(), delivery=self._delivery)
 

@@ -43,9 +43,11 @@ def _steps_for(duration_s: float, dt: float) -> int:
 
 
 @njit(cache=True)
-def rk4_advance(c, x, pos, cmd, rate_limit, h, n, rate, ramp):
+def rk4_advance(c, x, pos, cmd, rate_limit, h, n, rate, ramp, sub):
     """``n`` RK4 steps of plant + actuators under a held command; updates x, pos, rate.
 
+    If ``sub`` has ``n`` rows, row j receives the state (7) and its derivative
+    (7) at the end of physics step j (the sub-samples of a ``SensorBurst``).
     Returns False if the state became non-finite.
 
     Each step: actuator (start, end) from ``actuator_step``, then classical RK4
@@ -60,7 +62,8 @@ def rk4_advance(c, x, pos, cmd, rate_limit, h, n, rate, ramp):
     k3 = np.empty(7)
     k4 = np.empty(7)
     xt = np.empty(7)
-    for _ in range(n):
+    record = sub.shape[0] == n
+    for j in range(n):
         actuator_step(pos, cmd, rate_limit, h, u0, u1, rate, ramp)
         for i in range(m):
             um[i] = 0.5 * (u0[i] + u1[i])
@@ -76,6 +79,11 @@ def rk4_advance(c, x, pos, cmd, rate_limit, h, n, rate, ramp):
         rhs_into(c, xt, u1, k4)
         for i in range(7):
             x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        if record:
+            rhs_into(c, x, u1, k4)
+            for i in range(7):
+                sub[j, i] = x[i]
+                sub[j, 7 + i] = k4[i]
     for i in range(7):
         if not math.isfinite(x[i]):
             return False
@@ -100,6 +108,10 @@ class NonlinearPlant:
         self.actuators = Actuators(params.actuators, u0, command_ramp_s)
         self.t_s = 0.0
         self.steps = 0
+        self.record_substeps = False
+        """When True, ``advance`` leaves the physics sub-steps in ``substeps``."""
+        self.substeps = np.empty((0, 14))
+        """Rows [x (7), x_dot (7)] at the end of each physics step of the last ``advance``."""
 
     # -- interface shared with LinearPlant -------------------------------------------------
     def set_command(self, u_cmd) -> bool:
@@ -117,13 +129,15 @@ class NonlinearPlant:
         x = self._x.copy()
         pos = a.position.copy()
         rate = a.rate.copy()
+        sub = np.empty((n if self.record_substeps else 0, 14))
         if not rk4_advance(self._c, x, pos, a.command, a.slew, self.dt, n, rate,
-                           a.ramp_s is not None):
+                           a.ramp_s is not None, sub):
             raise FloatingPointError(
                 f"plant state became non-finite within {duration_s} s after t = {self.t_s:.3f} s")
         self._x = x
         a.position[:] = pos
         a.rate[:] = rate
+        self.substeps = sub
         self.steps += n
         self.t_s = self.steps * self.dt
 
@@ -182,6 +196,8 @@ class LinearPlant:
         self.actuators = Actuators(params.actuators, self.u0, command_ramp_s)
         self.t_s = 0.0
         self.steps = 0
+        self.record_substeps = False
+        self.substeps = np.empty((0, 14))
 
     @classmethod
     def from_design(cls, dm, params: VfaParameters = DEFAULT_PARAMS,
@@ -197,13 +213,18 @@ class LinearPlant:
     def advance(self, duration_s: float) -> None:
         n = _steps_for(duration_s, self.dt)
         dx = self._dx
-        for _ in range(n):
+        sub = np.empty((n if self.record_substeps else 0, 14))
+        for j in range(n):
             u0, u1 = self.actuators.advance(self.dt)
             du0 = u0 - self.u0
             du1 = u1 - self.u0
             dx = self._ad @ dx + self._g0 @ du0 + self._g1 @ (du1 - du0)
+            if sub.shape[0]:
+                sub[j, :7] = self.x0 + dx
+                sub[j, 7:] = self.A @ dx + self.B @ du1
             self.steps += 1
         self._dx = dx
+        self.substeps = sub
         self.t_s = self.steps * self.dt
 
     @property

@@ -17,7 +17,8 @@ def test_type_ids_and_keys_are_unique():
     assert len({s.type_id for s in specs}) == len(specs)
     assert len({s.key_suffix for s in specs}) == len(specs)
     assert [s.name for s in specs] == ["Sensors", "ActuatorCommand", "PlantStatus",
-                                       "GroundTruth", "SimControl", "AutopilotStatus"]
+                                       "GroundTruth", "SimControl", "AutopilotStatus",
+                                       "SensorBurst"]
 
 
 def test_body_offsets_are_contiguous_and_floats_8_byte_aligned(msg_spec):
