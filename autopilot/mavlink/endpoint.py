@@ -34,6 +34,9 @@ _COMMANDS = ("COMMAND_LONG", "COMMAND_INT")
 # MAVLink FTP (mavlink.io/en/services/ftp.html): NAK opcode and "unknown command" error.
 FTP_OPCODE_NAK = 129
 FTP_ERR_UNKNOWN_COMMAND = 7
+# STATUSTEXT budget: a flood of bad commands must not become a flood of texts on every link.
+STATUSTEXT_PER_S = 10.0
+STATUSTEXT_BURST = 30.0
 
 
 @dataclass(frozen=True)
@@ -112,9 +115,12 @@ class MavlinkEndpoint:
         self._pending_params: set[str] = set()
         self._pending_text: list[tuple[int, str]] = []
         self._rates_changed = False
+        self._now_s = 0.0
+        self._text_tokens = STATUSTEXT_BURST
+        self._text_refill_s = 0.0
         self.counters: dict[str, int] = {"rx_msgs": 0, "rx_errors": 0, "tx_frames": 0,
                                          "handler_errors": 0, "unsigned_refused": 0,
-                                         "vehicle_errors": 0}
+                                         "vehicle_errors": 0, "texts_dropped": 0}
         params.add_listener(self._on_param_change)
         self._handlers: dict[str, Callable[[Request, object], None]] = {
             "COMMAND_LONG": self._on_command, "COMMAND_INT": self._on_command,
@@ -177,6 +183,7 @@ class MavlinkEndpoint:
         if lk is None:
             return []
         self._snap_fresh = False
+        self._now_s = now_s
         parser = lk.parsers.get(peer)
         if parser is None:
             parser = new_mavlink(self.config.system_id, self.config.component_id)
@@ -199,6 +206,7 @@ class MavlinkEndpoint:
     def tick(self, now_s: float) -> list[Outgoing]:
         """Periodic work: heartbeats, streams, events, echoes, learn progress."""
         self._snap_fresh = False
+        self._now_s = now_s
         snap = self.snapshot()
         self._position.update(snap)
         for severity, text in events.changes(self._prev_snap, snap):
@@ -256,6 +264,15 @@ class MavlinkEndpoint:
             self._send_link(lk, msg)
 
     def statustext(self, severity: int, text: str) -> None:
+        """STATUSTEXT to all links, within a token bucket of 10 per second (burst 30)."""
+        now = self._now_s
+        self._text_tokens = min(STATUSTEXT_BURST, self._text_tokens
+                                + max(0.0, now - self._text_refill_s) * STATUSTEXT_PER_S)
+        self._text_refill_s = now
+        if self._text_tokens < 1.0:
+            self.counters["texts_dropped"] += 1
+            return
+        self._text_tokens -= 1.0
         self.broadcast(telemetry.statustext(severity, text))
 
     # --- internals -----------------------------------------------------------------------

@@ -96,3 +96,19 @@ def wait_msg(m, type_, timeout_s=3.0, cond=lambda msg: True):
 @pytest.fixture
 def demo_factory(tmp_path):
     return lambda instance, *extra: run_demo(instance, tmp_path, *extra)
+
+
+def run_mavsdk_client(port: int, speed_m_s: float = 25.0, hold_s: float = 4.0,
+                      timeout_s: float = 75.0) -> dict:
+    """Run the MAVSDK session in a subprocess and return its findings."""
+    import json
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "tests.integration.mavlink.mavsdk_client", str(port),
+         str(speed_m_s), str(hold_s)], cwd=REPO, capture_output=True, text=True,
+        timeout=timeout_s)
+    for line in proc.stdout.splitlines():
+        if line.startswith("RESULT "):
+            return json.loads(line[len("RESULT "):])
+    raise AssertionError(f"MAVSDK client failed rc={proc.returncode}\n{proc.stdout[-3000:]}\n"
+                         f"{proc.stderr[-3000:]}")

@@ -1,41 +1,22 @@
 """Garbage in: the endpoint never raises, keeps heartbeating and keeps answering."""
 
-import random
-
 from autopilot.mavlink import signing
-from autopilot.mavlink.codec import mavlink, new_mavlink, pack
+from autopilot.mavlink.codec import mavlink
 from autopilot.mavlink.endpoint import EndpointConfig
 from autopilot.mavlink.tlog import TlogWriter, record
+from tests.integration.mavlink import fuzz_frames
 
 from .conftest import GCS_PEER, Gcs, World, acks, of_type
 
 
-def _mutations(rng, frames, n):
-    for _ in range(n):
-        kind = rng.random()
-        if kind < 0.3:
-            yield bytes(rng.getrandbits(8) for _ in range(rng.randint(1, 300)))
-        else:
-            f = bytearray(rng.choice(frames))
-            for _ in range(rng.randint(1, 4)):
-                f[rng.randrange(len(f))] = rng.getrandbits(8)
-            if kind > 0.85:
-                f = f[: rng.randint(1, len(f))]
-            yield bytes(f)
-
-
 def test_random_and_mutated_frames_do_not_break_the_endpoint():
-    rng = random.Random(1234)
     w = World()
-    tx = new_mavlink(255, 190)
-    frames = [pack(tx, m) for m in (
-        mavlink.MAVLink_command_long_message(1, 1, 178, 0, 0, 22, 0, 0, 0, 0, 0),
-        mavlink.MAVLink_param_set_message(1, 1, b"AS_MAX", 29.0, 9),
-        mavlink.MAVLink_param_request_list_message(1, 1),
-        mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3))]
-    for k, data in enumerate(_mutations(rng, frames, 3000)):
+    for k, data in enumerate(fuzz_frames.frames(1234, 5000, target_system=1)):
         w.ep.receive("gcs", GCS_PEER, data, 1.0 + k * 1e-4)
-    assert w.ep.counters["rx_errors"] > 0
+        if k % 500 == 0:
+            w.ep.tick(1.0 + k * 1e-4)
+    assert w.ep.counters["rx_errors"] > 1000 and w.ep.counters["rx_msgs"] > 1000
+    assert w.ep.counters["handler_errors"] == 0  # absurd values are refused, not crashed on
     msgs = w.gcs.decode(w.run(2.0, 4.0))
     assert len(of_type(msgs, "HEARTBEAT")) == 2
     fresh = Gcs(w.ep, "gcs", GCS_PEER, sysid=200)
@@ -97,3 +78,16 @@ def test_traffic_sink_sees_both_directions_and_tlog_is_readable(tmp_path):
         types.add(m.get_type())
     assert {"COMMAND_LONG", "COMMAND_ACK", "HEARTBEAT"} <= types
     assert record(b"\xfd", 1.0)[:8] == (1_000_000).to_bytes(8, "big")
+
+
+def test_statustext_flood_is_rate_limited():
+    w = World()
+    out = []
+    for k in range(200):  # 200 denied commands in one second
+        o, _ = w.gcs.send(mavlink.MAVLink_command_long_message(
+            1, 1, mavlink.MAV_CMD_DO_CHANGE_SPEED, 0, 0, 99.0 + k, 0, 0, 0, 0, 0), k * 0.005)
+        out.extend(o)
+    texts = of_type(w.api.decode(out), "STATUSTEXT")
+    assert 30 <= len(texts) <= 41  # burst 30 + 10/s over 1 s
+    assert w.ep.counters["texts_dropped"] == 200 - len(texts)
+    assert len(acks(w.gcs.decode(out))) == 200  # every command is still acked
