@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 run: $(STAMP)
-	$(PY) -m plant_sim sweep --eta-deg 0:40:1
+	$(PY) -m autopilot sitl
 
 test: $(STAMP)
 	$(PY) -m pytest -q

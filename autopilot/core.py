@@ -92,6 +92,8 @@ class AutopilotCore:
         self.tracking_error_ft_s = math.nan
         self.gain_updates = 0
         self.episodes = 0
+        self.manual = False
+        """MANUAL: the controller is off and the last command is held (open loop)."""
 
     # -- requests (from MAVLink or tests) -----------------------------------------------
     def set_setpoint(self, v_ft_s: float) -> Outcome:
@@ -116,6 +118,8 @@ class AutopilotCore:
         return True, ""
 
     def start_learning(self, t_s: float | None = None) -> Outcome:
+        if self.manual:
+            return Outcome.refused("MANUAL: switch to GUIDED before learning")
         ok, why = self.steady()
         outcome = self.modes.request_learning(ok, why)
         if outcome.accepted:
@@ -144,7 +148,32 @@ class AutopilotCore:
         return self.modes.request_baseline()
 
     def request_hold(self) -> Outcome:
-        return self.modes.request_hold()
+        outcome = self.modes.request_hold()
+        if outcome.accepted:
+            self.manual = False
+            self._engaged = False  # re-engage bumplessly from the actuators as they are
+        return outcome
+
+    def request_manual(self) -> Outcome:
+        if self.modes.mode is AutopilotMode.LEARNING:
+            return Outcome.refused("learning in progress: stop it first")
+        self.manual = True
+        return Outcome.ok()
+
+    def reconfigure(self, settings: ControlSettings) -> Outcome:
+        """New settings (from parameters) for the next episode; refused while learning
+        or if they change the algorithm's gain size while a learned gain is in use."""
+        if self.modes.mode is AutopilotMode.LEARNING:
+            return Outcome.refused("learning in progress: settings apply after it")
+        if settings.n_z() != self.s.n_z():
+            return Outcome.refused("changing the algorithm needs a restart")
+        if not self.modes.has_learned_gain:
+            K0 = np.zeros_like(self.K0)
+            K0[:, -1] = settings.k0_integral
+            self.K0 = K0
+            self.gain = GainHolder(K0)
+        self.s = settings
+        return Outcome.ok()
 
     # -- learning hand-off --------------------------------------------------------------
     def pending_solve(self):
@@ -200,6 +229,11 @@ class AutopilotCore:
         """
         if not m.is_usable() or (self.s.algorithm == 1 and not m.full_state):
             return self._u  # hold the last good command
+        if self.manual and self._engaged:
+            self.modes.sensors_ok()
+            self._last_t = m.t_s
+            self.tracking_error_ft_s = m.x[0] - self.setpoint_ft_s
+            return self._u.copy()
         if self._last_t is not None:
             dt = m.t_s - self._last_t
             if 0 < dt < 1.0:

@@ -20,12 +20,21 @@ from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
 
-from autopilot.boundary import command_message, measurement_from_sensors
+from autopilot.boundary import burst_from_message, command_message, measurement_from_sensors
 from autopilot.core import AutopilotCore
 from autopilot.learning.algorithm1 import solve_policy_iteration
 from autopilot.modes import Outcome
 from autopilot.state_store import StateStore
-from hfa_bus import AutopilotStatus, Bus, Delivery, Keys, MessageQueue, Sensors, publish_message
+from hfa_bus import (
+    AutopilotStatus,
+    Bus,
+    Delivery,
+    Keys,
+    MessageQueue,
+    SensorBurst,
+    Sensors,
+    publish_message,
+)
 
 log = logging.getLogger("autopilot.service")
 GAIN_RECORD = "learned_gain"
@@ -63,6 +72,7 @@ class AutopilotService:
         """Guards ``core``: MAVLink handlers call in from other threads."""
         self._stop = threading.Event()
         self._sensors = MessageQueue(bus, self.keys.sensors, Sensors)
+        self._bursts = MessageQueue(bus, self.keys.sensor_burst, SensorBurst)
         self._token = bus.declare_liveliness(self.keys.alive_autopilot)
         self._plant_alive = False
         self._watch = bus.watch_liveliness(self.keys.alive_plant, self._on_plant_liveliness)
@@ -74,6 +84,10 @@ class AutopilotService:
         self.last_time_ns = 0
         self.event_log: list[str] = []
         self.on_event: Callable[[str], None] | None = None
+        self.tick_hooks: list[Callable[[], None]] = []
+        """Called from the loop thread once per iteration (outside the lock)."""
+        self.last_measurement = None
+        self.started_wall = clock()
 
     # -- liveliness ---------------------------------------------------------------------
     def _on_plant_liveliness(self, _key: str, alive: bool) -> None:
@@ -100,7 +114,7 @@ class AutopilotService:
 
     def close(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)
-        for h in (self._sensors, self._token, self._watch):
+        for h in (self._sensors, self._bursts, self._token, self._watch):
             h.close()
 
     def _emit(self, text: str) -> None:
@@ -127,14 +141,24 @@ class AutopilotService:
                         self._emit(f"no sensors for {self.data_timeout_s:.1f} s: failsafe")
             self._service_learning()
             self._drain_events()
+            for hook in self.tick_hooks:
+                try:
+                    hook()
+                except Exception:  # a hook must never stop the control loop
+                    log.exception("tick hook failed")
             if now - self._last_status_wall >= STATUS_PERIOD_S:
                 self._publish_status()
                 self._last_status_wall = now
 
     def _on_sensors(self, msg: Sensors, now: float) -> None:
         m = measurement_from_sensors(msg)
+        burst = None
+        for b in self._bursts.drain():
+            if b.step == msg.step:
+                burst = burst_from_message(b)
         with self.lock:
-            u = self.core.step(m)
+            u = self.core.step(m, burst)
+            self.last_measurement = m
         if u is not None and m.is_usable():
             self._last_sensor_wall = now
         self.last_step, self.last_time_ns = msg.step, msg.time_ns

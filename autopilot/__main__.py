@@ -1,0 +1,124 @@
+"""Command line of the autopilot.
+
+    python -m autopilot run [--vehicle vfa1] [--state-dir DIR] [--connect EP] [--listen EP]
+                            [--instance N] [--mavlink-host H] [--no-mavlink] [--algorithm 1|2]
+    python -m autopilot sitl [--algorithm 1|2] [...]   # plant + autopilot + MAVLink: the emulator
+
+Options default from ``HFA_*`` environment variables (for docker-compose). Bad input
+prints one line and exits 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import signal
+import sys
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    env = os.environ.get
+    p.add_argument("--vehicle", default=env("HFA_VEHICLE", "vfa1"))
+    p.add_argument("--state-dir", default=env("HFA_STATE_DIR", "state"),
+                   help="parameters, learned gain and learning data live here")
+    p.add_argument("--algorithm", type=int, choices=(1, 2), default=None,
+                   help="1 full state, 2 output feedback (sets IRL_ALGO)")
+    p.add_argument("--model", default=env("HFA_DESIGN_MODEL"),
+                   help="design model JSON for the baseline (plant_sim linearize --json)")
+    p.add_argument("--instance", type=int, default=int(env("HFA_INSTANCE", "0")))
+    p.add_argument("--mavlink-host", default=env("HFA_MAVLINK_BIND", "127.0.0.1"),
+                   help="address the MAVLink links bind to and send to")
+    p.add_argument("--no-mavlink", action="store_true")
+    p.add_argument("--tlog", default=env("HFA_TLOG"), help="record all MAVLink traffic")
+    p.add_argument("--signing-key", default=env("HFA_SIGNING_KEY"),
+                   help="key file: require MAVLink 2 signed commands")
+    p.add_argument("--seed", type=int, default=0, help="excitation seed")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    env = os.environ.get
+    parser = _Parser(prog="python -m autopilot", description="HFA SITL autopilot")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    run = sub.add_parser("run", help="the autopilot service (zenoh + MAVLink)")
+    _add_common(run)
+    run.add_argument("--zenoh-mode", default=env("HFA_ZENOH_MODE", "peer"))
+    run.add_argument("--connect", default=env("HFA_ZENOH_CONNECT", ""))
+    run.add_argument("--listen", default=env("HFA_ZENOH_LISTEN", ""))
+    sitl = sub.add_parser("sitl", help="plant + autopilot + MAVLink on loopback (make run)")
+    _add_common(sitl)
+    sitl.add_argument("--zenoh-port", type=int, default=7447)
+    sitl.add_argument("--measurement", choices=("full", "output"), default=None,
+                      help="plant sensors (default: full for algorithm 1, output for 2)")
+    sitl.add_argument("--speed", type=float, default=1.0, help="plant sim-time speed factor")
+    return parser
+
+
+def _endpoints(text: str) -> tuple[str, ...]:
+    return tuple(e.strip() for e in text.split(",") if e.strip())
+
+
+def _serve(args, zconf) -> int:
+    from autopilot.app import build_autopilot
+    from autopilot.mavlink.links import LinkPlan
+    from autopilot.mavlink.signing import SigningKeyError, load_key
+    from hfa_bus import open_with_retry
+
+    try:
+        plan = None if args.no_mavlink else LinkPlan.for_instance(args.instance,
+                                                                   args.mavlink_host)
+        key = load_key(args.signing_key) if args.signing_key else None
+    except (ValueError, SigningKeyError) as exc:
+        print(f"python -m autopilot: error: {exc}", file=sys.stderr)
+        return 2
+    bus = open_with_retry(zconf, timeout_s=30.0)
+    try:
+        app = build_autopilot(bus, args.vehicle, args.state_dir, model_path=args.model,
+                              algorithm=args.algorithm, mavlink_plan=plan,
+                              tlog_path=args.tlog, signing_key=key, seed=args.seed)
+    except (ValueError, OSError) as exc:
+        bus.close()
+        print(f"python -m autopilot: error: {exc}", file=sys.stderr)
+        return 2
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: app.service.stop())
+    if plan is not None:
+        print(f"autopilot {args.vehicle}: MAVLink {plan.describe()}", flush=True)
+    try:
+        app.service.run()
+    finally:
+        app.close()
+        bus.close()
+    return 0
+
+
+def _run(args) -> int:
+    from hfa_bus import ZenohConfig
+
+    try:
+        zconf = ZenohConfig(mode=args.zenoh_mode, connect=_endpoints(args.connect),
+                            listen=_endpoints(args.listen))
+    except ValueError as exc:
+        print(f"python -m autopilot run: error: {exc}", file=sys.stderr)
+        return 2
+    return _serve(args, zconf)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO,
+                        format="%(asctime)s autopilot %(levelname)s %(message)s")
+    if args.command == "run":
+        return _run(args)
+    from autopilot.sitl import run_sitl
+
+    return run_sitl(args, _serve)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

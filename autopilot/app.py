@@ -1,0 +1,97 @@
+"""Assembly of the autopilot process: parameters, core, bus, MAVLink server.
+
+``build_autopilot`` is what ``python -m autopilot run`` and the tests use; it
+owns no thread itself (the caller runs ``service.run()`` and stops it).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+from autopilot.baseline import baseline_gain, load_design_model
+from autopilot.core import AutopilotCore
+from autopilot.parameters import ParameterStore
+from autopilot.service import AutopilotService, load_learned_gain
+from autopilot.settings import control_settings
+from autopilot.state_store import StateStore
+from hfa_bus import Bus
+from hfa_bus.units import M_TO_FT
+
+log = logging.getLogger("autopilot.app")
+
+
+@dataclass
+class Autopilot:
+    service: AutopilotService
+    params: ParameterStore
+    mavlink: object | None = None
+
+    def close(self) -> None:
+        if self.mavlink is not None:
+            self.mavlink.stop()
+        self.service.close()
+
+
+def build_autopilot(bus: Bus, vehicle: str, state_dir: str | Path, *,
+                    model_path: str | None = None, algorithm: int | None = None,
+                    mavlink_plan=None, tlog_path: str | None = None,
+                    signing_key: bytes | None = None, seed: int = 0) -> Autopilot:
+    """Parameters (persisted in ``state_dir``), core with the stored learned gain, service,
+    and (if ``mavlink_plan`` is given) the MAVLink server, started."""
+    store = StateStore(state_dir)
+    params = ParameterStore(store)
+    if params.load_error:
+        log.warning("parameters: %s", params.load_error)
+    if algorithm is not None:
+        result = params.set("IRL_ALGO", algorithm)
+        if not result.ok:
+            raise ValueError(f"algorithm {algorithm}: {result.reason}")
+    values = params.values()
+    model = load_design_model(model_path)
+    baseline = baseline_gain(model, [values[f"LQR_Q_{s}"] for s in
+                                     ("V", "ALPHA", "THETA", "Q", "ETA", "ETADOT", "EI")],
+                             (values["LQR_R_AO"], values["LQR_R_EC"]),
+                             int(values["IRL_ALGO"]), float(values["IRL_OBS_POLE"]))
+    settings = control_settings(values, seed=seed, baseline_K=baseline)
+    learned = load_learned_gain(store, settings.algorithm, settings.n_z())
+    core = AutopilotCore(settings, setpoint_ft_s=float(values["AS_CRUISE"]) * M_TO_FT,
+                         learned_K=learned)
+    service = AutopilotService(bus, core, vehicle, store)
+    if learned is not None:
+        log.info("learned gain reloaded from %s", store.path("learned_gain"))
+
+    def on_param_change(name: str, _value) -> None:
+        if name.startswith(("IRL_K", "IRL_STATUS", "IRL_ITERS", "IRL_ERR", "TEL_")):
+            return
+        with service.lock:
+            outcome = core.reconfigure(control_settings(params.values(), seed=seed,
+                                                        baseline_K=core.s.baseline_K))
+        if not outcome.accepted:
+            log.warning("parameter %s not applied now: %s", name, outcome.reason)
+
+    params.add_listener(on_param_change)
+    app = Autopilot(service, params)
+    if mavlink_plan is not None:
+        from autopilot.mavlink.server import MavlinkServer
+        from autopilot.vehicle_adapter import AutopilotVehicle
+
+        vehicle_view = AutopilotVehicle(service, params)
+        server = MavlinkServer(vehicle_view, params, mavlink_plan, signing_key=signing_key,
+                               tlog_path=tlog_path)
+        server.start()
+        app.mavlink = server
+        service.on_event = _statustext_forwarder(server)
+    return app
+
+
+def _statustext_forwarder(server):
+    """Events of the service become STATUSTEXT on every link (warnings for bad news)."""
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    def forward(text: str) -> None:
+        bad = any(w in text for w in ("rejected", "failsafe", "lost", "NOT", "aborted"))
+        severity = mavlink.MAV_SEVERITY_WARNING if bad else mavlink.MAV_SEVERITY_INFO
+        server.endpoint.announce(text[:50], severity)
+    return forward

@@ -1,0 +1,34 @@
+"""The core's ``ControlSettings`` derived from the autopilot's parameters (defined once in
+``autopilot.parameters``); the one place where parameter units (SI airspeeds) become the
+learner's (ft/s)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from autopilot.core import ControlSettings
+from autopilot.parameters import AUG_STATE_NAMES
+from hfa_bus.units import M_TO_FT
+
+
+def control_settings(values: Mapping[str, float], *, seed: int = 0,
+                     baseline_K: np.ndarray | None = None) -> ControlSettings:
+    """ControlSettings from parameter ``values`` (``ParameterStore.values()``)."""
+    return ControlSettings(
+        algorithm=int(values["IRL_ALGO"]),
+        q_diag=tuple(float(values[f"LQR_Q_{s}"]) for s in AUG_STATE_NAMES),
+        r_diag=(float(values["LQR_R_AO"]), float(values["LQR_R_EC"])),
+        k0_integral=(float(values["IRL_K0_I0"]), float(values["IRL_K0_I1"])),
+        excitation_rms=float(values["EXC_RMS"]),
+        band_rad_s=(float(values["EXC_W_MIN"]), float(values["EXC_W_MAX"])),
+        n_sines=int(values["EXC_NSINES"]),
+        window_s=float(values["IRL_WINDOW"]),
+        interval_s=float(values["IRL_DT"]),
+        observer_pole=float(values["IRL_OBS_POLE"]),
+        airspeed_min_ft_s=float(values["AS_MIN"]) * M_TO_FT,
+        airspeed_max_ft_s=float(values["AS_MAX"]) * M_TO_FT,
+        seed=seed,
+        baseline_K=baseline_K,
+    )

@@ -1,0 +1,45 @@
+"""``python -m autopilot sitl``: the whole emulator on loopback, no external services.
+
+Starts the plant as its own process (``python -m plant_sim run``, real time,
+listening for zenoh on 127.0.0.1), runs the autopilot in this process
+connected to it, with MAVLink on the default links, and prints how to connect
+ground-station tools. Ctrl-C stops both (the plant by its PID).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+CONNECT_HELP = """\
+HFA SITL is running (vehicle {vehicle}, algorithm {algorithm}). Connect with:
+  gcs tools : python -m gcs_tools watch            (or: setpoint 22 / learn / params list)
+  MAVProxy  : mavproxy.py --master=udpin:127.0.0.1:14550
+              (or --master=tcp:127.0.0.1:{tcp}); then: setspeed 22, mode AUTOTUNE
+  MAVSDK    : System(); connect(system_address="udpin://0.0.0.0:14540")
+  QGC       : listens on UDP 14550 by default (the autopilot sends there); or TCP 127.0.0.1:{tcp}
+Ctrl-C to stop."""
+
+
+def run_sitl(args, serve) -> int:
+    from hfa_bus import ZenohConfig
+
+    endpoint = f"tcp/127.0.0.1:{args.zenoh_port}"
+    algorithm = args.algorithm or 1
+    args.algorithm = algorithm  # plant sensors and learner must agree
+    measurement = args.measurement or ("full" if algorithm == 1 else "output")
+    plant_cmd = [sys.executable, "-m", "plant_sim", "run", "--vehicle", args.vehicle,
+                 "--sync", "realtime", "--measurement", measurement, "--speed", str(args.speed),
+                 "--listen", endpoint]
+    plant = subprocess.Popen(plant_cmd)
+    print(CONNECT_HELP.format(vehicle=args.vehicle, algorithm=algorithm,
+                              tcp=5760 + 10 * args.instance), flush=True)
+    try:
+        return serve(args, ZenohConfig(connect=(endpoint,)))
+    finally:
+        plant.terminate()
+        try:
+            plant.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            plant.kill()
+            plant.wait()
