@@ -113,14 +113,12 @@ class ReplayStub:
                 self._answered.notify_all()
 
     def _wait_answer(self, step: int) -> bool:
-        deadline = self.clock() + self.answer_timeout_s
+        # A real wait on the condition (not the injected clock): the answer comes from
+        # another thread, and polling with sleep() would add its latency to every step.
         with self._answered:
-            while self._last_answer_step != step and not self._stop.is_set():
-                left = deadline - self.clock()
-                if left <= 0:
-                    return False
-                self._answered.wait(min(left, 0.05))
-            return self._last_answer_step == step
+            return self._answered.wait_for(
+                lambda: self._last_answer_step == step or self._stop.is_set(),
+                timeout=self.answer_timeout_s) and self._last_answer_step == step
 
     def run(self) -> ReplayResult:
         """Publish the whole plan (or until :meth:`stop`); the result counts what happened."""
