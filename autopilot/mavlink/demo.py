@@ -12,9 +12,11 @@ import sys
 import threading
 import time
 
+from autopilot.mavlink.endpoint import EndpointConfig
 from autopilot.mavlink.links import LinkPlan
 from autopilot.mavlink.server import MavlinkServer
 from autopilot.mavlink.signing import SigningKeyError, load_key
+from autopilot.mavlink.telemetry import Origin
 from autopilot.mavlink.vehicle import FakeVehicle, ThreadSafeVehicle
 from autopilot.parameters import ParameterStore
 from autopilot.state_store import StateStore
@@ -29,6 +31,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tlog", default=None, help="write all MAVLink traffic to this .tlog")
     p.add_argument("--state-dir", default=None, help="persist parameters here")
     p.add_argument("--signing-key", default=None, help="key file: require signed commands")
+    p.add_argument("--origin", default=None, metavar="LAT,LON,ALT",
+                   help="home / position origin: degrees, degrees, ground metres AMSL")
     p.add_argument("--no-tcp", action="store_true", help="do not open the TCP server")
     p.add_argument("--duration-s", type=float, default=None, help="stop after this long")
     return p
@@ -39,14 +43,17 @@ def main(argv: list[str] | None = None) -> int:
     try:
         plan = LinkPlan.for_instance(args.instance, args.host, tcp=not args.no_tcp)
         key = load_key(args.signing_key) if args.signing_key else None
-    except (ValueError, SigningKeyError) as exc:
+        origin = Origin(*(float(x) for x in args.origin.split(","))) if args.origin \
+            else Origin()
+    except (ValueError, TypeError, SigningKeyError) as exc:
         print(f"demo: {exc}", file=sys.stderr)
         return 2
     params = ParameterStore(StateStore(args.state_dir) if args.state_dir else None)
     if params.load_error:
         print(f"demo: parameters: {params.load_error}", file=sys.stderr)
     vehicle = ThreadSafeVehicle(FakeVehicle(params))
-    server = MavlinkServer(vehicle, params, plan, signing_key=key, tlog_path=args.tlog)
+    config = EndpointConfig(system_id=plan.system_id, origin=origin, signing_key=key)
+    server = MavlinkServer(vehicle, params, plan, tlog_path=args.tlog, config=config)
     try:
         server.start()
     except OSError as exc:

@@ -18,9 +18,9 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from autopilot.mavlink import events, params_protocol, signing, telemetry
+from autopilot.mavlink import events, params_protocol, services, signing, telemetry
 from autopilot.mavlink.codec import MAVLink, mavlink, new_mavlink, pack, parse
-from autopilot.mavlink.commands import Command, CommandProcessor, set_mode_number
+from autopilot.mavlink.commands import Command, CommandProcessor
 from autopilot.mavlink.personality import ARDUPLANE, Personality
 from autopilot.mavlink.streams import RATE_PARAMS, StreamSchedule
 from autopilot.mavlink.telemetry import Origin, PositionIntegrator, TelemetryContext
@@ -31,9 +31,6 @@ Peer = tuple[str, int] | None
 
 MAV_COMP_ID_ALL = 0
 _COMMANDS = ("COMMAND_LONG", "COMMAND_INT")
-# MAVLink FTP (mavlink.io/en/services/ftp.html): NAK opcode and "unknown command" error.
-FTP_OPCODE_NAK = 129
-FTP_ERR_UNKNOWN_COMMAND = 7
 # STATUSTEXT budget: a flood of bad commands must not become a flood of texts on every link.
 STATUSTEXT_PER_S = 10.0
 STATUSTEXT_BURST = 30.0
@@ -127,10 +124,12 @@ class MavlinkEndpoint:
             "PARAM_REQUEST_LIST": lambda r, m: params_protocol.handle_request_list(self, r, m),
             "PARAM_REQUEST_READ": lambda r, m: params_protocol.handle_request_read(self, r, m),
             "PARAM_SET": lambda r, m: params_protocol.handle_set(self, r, m),
-            "REQUEST_DATA_STREAM": self._on_request_data_stream,
-            "SET_MODE": self._on_set_mode, "TIMESYNC": self._on_timesync, "PING": self._on_ping,
-            "MISSION_REQUEST_LIST": self._on_mission_request_list,
-            "FILE_TRANSFER_PROTOCOL": self._on_ftp,
+            "REQUEST_DATA_STREAM": lambda r, m: services.request_data_stream(self, r, m),
+            "SET_MODE": lambda r, m: services.set_mode(self, r, m),
+            "TIMESYNC": lambda r, m: services.timesync(self, r, m),
+            "PING": lambda r, m: services.ping(self, r, m),
+            "MISSION_REQUEST_LIST": lambda r, m: services.mission_request_list(self, r, m),
+            "FILE_TRANSFER_PROTOCOL": lambda r, m: services.ftp_nak(self, r, m),
         }
 
     # --- links -------------------------------------------------------------------------
@@ -339,45 +338,5 @@ class MavlinkEndpoint:
             if mtype in _COMMANDS:
                 self.ack(req, msg.command, mavlink.MAV_RESULT_FAILED)
 
-    # --- message handlers ----------------------------------------------------------------
     def _on_command(self, req: Request, msg) -> None:
         self._commands.handle(self, req, Command.from_msg(msg))
-
-    def _on_set_mode(self, req: Request, msg) -> None:
-        # ArduPilot answers SET_MODE with a COMMAND_ACK carrying the message id; do the same.
-        reply = set_mode_number(self, msg.base_mode, msg.custom_mode)
-        self.ack(req, mavlink.MAVLINK_MSG_ID_SET_MODE, reply.result)
-        if reply.text:
-            self.statustext(mavlink.MAV_SEVERITY_WARNING, reply.text)
-
-    def _on_request_data_stream(self, req: Request, msg) -> None:
-        self.schedule(req.link).request_data_stream(
-            msg.req_stream_id, float(msg.req_message_rate), bool(msg.start_stop), req.now_s)
-
-    def _on_timesync(self, req: Request, msg) -> None:
-        if msg.tc1 == 0:  # a request: answer with our time in ns (MAVLink timesync protocol)
-            self.reply(req, mavlink.MAVLink_timesync_message(int(req.now_s * 1e9), msg.ts1))
-
-    def _on_ping(self, req: Request, msg) -> None:
-        if msg.target_system == 0 and msg.target_component == 0:  # a request, not a reply
-            self.reply(req, mavlink.MAVLink_ping_message(
-                msg.time_usec, msg.seq, req.src_system, req.src_component))
-
-    def _on_mission_request_list(self, req: Request, msg) -> None:
-        self.reply(req, mavlink.MAVLink_mission_count_message(
-            req.src_system, req.src_component, 0, msg.mission_type))
-
-    def _on_ftp(self, req: Request, msg) -> None:
-        if msg.target_system not in (0, self.config.system_id):
-            return
-        p = bytes(msg.payload)
-        seq = int.from_bytes(p[0:2], "little")
-        payload = bytearray(251)
-        payload[0:2] = ((seq + 1) % 65536).to_bytes(2, "little")
-        payload[2] = p[2]  # session
-        payload[3] = FTP_OPCODE_NAK
-        payload[4] = 1  # size of data: one error byte
-        payload[5] = p[3]  # req_opcode: the opcode being refused
-        payload[12] = FTP_ERR_UNKNOWN_COMMAND
-        self.reply(req, mavlink.MAVLink_file_transfer_protocol_message(
-            0, req.src_system, req.src_component, list(payload)))

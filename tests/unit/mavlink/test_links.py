@@ -32,3 +32,10 @@ def test_instance_out_of_range_is_refused(n):
 def test_only_the_second_gcs_port_is_a_preference():
     assert [u.bind_optional for u in LinkPlan.for_instance(0).udp] == [False, False, True]
     assert LinkPlan.for_instance(3).udp[2].bind_port == 0
+
+
+def test_demo_rejects_a_bad_origin_with_exit_2(capsys):
+    from autopilot.mavlink.demo import main
+
+    assert main(["--origin", "95,0,0", "--duration-s", "0"]) == 2  # fails before any socket
+    assert "invalid origin" in capsys.readouterr().err
