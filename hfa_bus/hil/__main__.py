@@ -28,7 +28,7 @@ PROG = "python -m hfa_bus.hil"
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
-    rec = sub.add_parser("record", help="record the plant's Sensors/PlantStatus/GroundTruth")
+    rec = sub.add_parser("record", help="record what the plant publishes")
     rec.add_argument("--seconds", type=float, required=True)
     rec.add_argument("--out", type=Path, required=True)
     rep = sub.add_parser("replay", help="publish a recording in place of the plant")

@@ -1,7 +1,7 @@
 """Record what a vehicle's plant (or device) publishes, for the replay stub.
 
-:class:`Recorder` subscribes to the plant-side keys (Sensors, PlantStatus,
-GroundTruth by default) and keeps every payload as heard, with its wall arrival
+:class:`Recorder` subscribes to the plant-side keys (Sensors, SensorBurst,
+PlantStatus, GroundTruth by default) and keeps every payload as heard, with its wall arrival
 time; :meth:`Recorder.save` writes the recording format of
 :mod:`hfa_bus.hil.recording`.
 """
@@ -15,10 +15,10 @@ from pathlib import Path
 
 from hfa_bus.hil.recording import Record, make_record, write_recording
 from hfa_bus.keys import Keys
-from hfa_bus.messages import GroundTruth, PlantStatus, Sensors
+from hfa_bus.messages import GroundTruth, PlantStatus, SensorBurst, Sensors
 from hfa_bus.transport import Bus
 
-PLANT_TOPICS: tuple[type, ...] = (Sensors, PlantStatus, GroundTruth)
+PLANT_TOPICS: tuple[type, ...] = (Sensors, SensorBurst, PlantStatus, GroundTruth)
 
 
 class Recorder:

@@ -1,8 +1,8 @@
 """The replay stub: stands in for the plant, publishing recorded payloads on its keys.
 
 It declares the plant's liveliness token, publishes the recorded ``Sensors``
-(and ``PlantStatus`` / ``GroundTruth`` if recorded) byte for byte under the chosen
-vehicle, and records every ``ActuatorCommand`` it receives (recording format of
+(and ``SensorBurst`` / ``PlantStatus`` / ``GroundTruth`` if recorded) byte for byte
+under the chosen vehicle, and records every ``ActuatorCommand`` it receives (recording format of
 :mod:`hfa_bus.hil.recording`), so a controller can be driven from recorded data
 and its answers compared later. The recorded data does not react to the
 commands: this is open-loop replay.
@@ -31,11 +31,12 @@ from hfa_bus.messages import (
     ActuatorCommand,
     GroundTruth,
     PlantStatus,
+    SensorBurst,
     Sensors,
 )
 from hfa_bus.transport import Bus, Delivery
 
-REPLAYED_TOPICS: tuple[type, ...] = (Sensors, PlantStatus, GroundTruth)
+REPLAYED_TOPICS: tuple[type, ...] = (Sensors, SensorBurst, PlantStatus, GroundTruth)
 """What the stub publishes; other recorded topics (e.g. commands) are skipped."""
 
 
@@ -130,7 +131,8 @@ class ReplayStub:
             if not self.lockstep:
                 while (left := start + due - self.clock()) > 0 and not self._stop.is_set():
                     self.sleep(min(left, 0.05))
-            delivery = self._delivery if rec.topic in (Sensors, GroundTruth) else None
+            streamed = rec.topic in (Sensors, SensorBurst, GroundTruth)
+            delivery = self._delivery if streamed else None
             self.bus.publish(self.keys.topic(rec.topic), rec.payload, delivery=delivery)
             result.published += 1
             if rec.topic is Sensors:
