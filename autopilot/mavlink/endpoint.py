@@ -252,7 +252,7 @@ class MavlinkEndpoint:
     def reply(self, req: Request, msg) -> None:
         lk = self._links.get(req.link)
         if lk is not None:
-            self._emit(lk, req.peer, pack(lk.mav, msg))
+            self._emit(lk, req.peer, self._pack(lk, msg))
 
     def ack(self, req: Request, command: int, result: int, progress: int = 0) -> None:
         self.reply(req, mavlink.MAVLink_command_ack_message(
@@ -278,11 +278,19 @@ class MavlinkEndpoint:
     def _send_link(self, lk: _Link, msg) -> None:
         if not lk.peers:
             return
-        frame = pack(lk.mav, msg)
+        frame = self._pack(lk, msg)
         for peer in lk.peers:
             self._emit(lk, peer, frame, log=False)
         if self._traffic_sink is not None:
             self._traffic_sink(frame)
+
+    def _pack(self, lk: _Link, msg) -> bytes:
+        if self.config.signing_key is not None:
+            # pymavlink adds 1 (10 us) per signed frame; keep up with wall time too, or a client
+            # that starts signing later than 60 s after us rejects our frames as a stale stream.
+            lk.mav.signing.timestamp = max(lk.mav.signing.timestamp,
+                                           signing.signing_timestamp(self._unix_time()))
+        return pack(lk.mav, msg)
 
     def _emit(self, lk: _Link, peer: Peer, frame: bytes, log: bool = True) -> None:
         self._out.append(Outgoing(lk.name, None if lk.stream else peer, frame))

@@ -83,12 +83,26 @@ def connect_pymavlink(url: str, sysid: int = 255):
     return m
 
 
-def wait_msg(m, type_, timeout_s=3.0, cond=lambda msg: True):
+def wait_heartbeat_from(m, sysid: int, timeout_s: float = 5.0):
+    """The first HEARTBEAT from ``sysid`` (other helpers' vehicles may share a port), and aim
+    the connection's default target at it."""
+    hb = wait_msg(m, "HEARTBEAT", timeout_s, lambda h: h.get_srcSystem() == sysid)
+    if hb is not None:
+        m.target_system, m.target_component = sysid, 1
+        m.expected_sysid = sysid  # wait_msg then ignores every other system
+    return hb
+
+
+def wait_msg(m, type_, timeout_s=3.0, cond=lambda msg: True, sysid: int | None = None):
+    """The first ``type_`` message satisfying ``cond`` from ``sysid`` (default: the system
+    :func:`wait_heartbeat_from` found), or None after the timeout."""
+    if sysid is None:
+        sysid = getattr(m, "expected_sysid", None)
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         msg = m.recv_match(type=type_, blocking=True, timeout=max(0.01, deadline -
                                                                  time.monotonic()))
-        if msg is not None and cond(msg):
+        if msg is not None and cond(msg) and (sysid is None or msg.get_srcSystem() == sysid):
             return msg
     return None
 

@@ -7,7 +7,7 @@ from pymavlink import mavutil
 
 from autopilot.parameters import PARAMETERS
 
-from .conftest import connect_pymavlink, run_demo, wait_msg
+from .conftest import connect_pymavlink, run_demo, wait_heartbeat_from, wait_msg
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(120)]
 INSTANCE = 34
@@ -22,7 +22,7 @@ def demo(tmp_path_factory):
 @pytest.fixture
 def gcs(demo):
     m = connect_pymavlink(f"udpin:127.0.0.1:{demo.udp('gcs').peer_port}")
-    assert m.wait_heartbeat(timeout=5) is not None
+    assert wait_heartbeat_from(m, demo.sysid) is not None
     yield m
     m.close()
 
@@ -96,7 +96,7 @@ def test_long_running_learn_over_udp(gcs):
 def test_tcp_client_gets_heartbeats_and_answers(demo):
     m = connect_pymavlink(f"tcp:127.0.0.1:{demo.tcp_port}")
     try:
-        assert m.wait_heartbeat(timeout=5) is not None
+        assert wait_heartbeat_from(m, demo.sysid) is not None
         m.mav.command_long_send(demo.sysid, 1, mavutil.mavlink.MAV_CMD_REQUEST_MESSAGE, 0,
                                 mavutil.mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
                                 0, 0, 0, 0, 0, 0)
@@ -110,14 +110,14 @@ def test_parameters_survive_a_restart(tmp_path):
     instance = 36
     with run_demo(instance, tmp_path) as d:
         m = connect_pymavlink(f"udpin:127.0.0.1:{d.udp('gcs').peer_port}")
-        assert m.wait_heartbeat(timeout=5)
+        assert wait_heartbeat_from(m, d.sysid)
         m.param_set_send("AS_MAX", 27.5)
         pv = wait_msg(m, "PARAM_VALUE", 3.0, lambda p: p.param_id == "AS_MAX")
         assert pv.param_value == 27.5
         m.close()
     with run_demo(instance, tmp_path) as d:
         m = connect_pymavlink(f"udpin:127.0.0.1:{d.udp('gcs').peer_port}")
-        assert m.wait_heartbeat(timeout=5)
+        assert wait_heartbeat_from(m, d.sysid)
         m.param_fetch_one("AS_MAX")
         pv = wait_msg(m, "PARAM_VALUE", 3.0, lambda p: p.param_id == "AS_MAX")
         assert pv.param_value == 27.5

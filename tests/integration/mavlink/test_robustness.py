@@ -9,7 +9,7 @@ import pytest
 from pymavlink import mavutil
 
 from . import fuzz_frames
-from .conftest import connect_pymavlink, run_demo, wait_msg
+from .conftest import connect_pymavlink, run_demo, wait_heartbeat_from, wait_msg
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(240)]
 INSTANCE = 54
@@ -20,7 +20,7 @@ BURST = 100
 def _heartbeat_watch(m, stop, times):
     while not stop.is_set():
         hb = m.recv_match(type="HEARTBEAT", blocking=True, timeout=0.3)
-        if hb is not None:
+        if hb is not None and hb.get_srcSystem() == m.expected_sysid:
             times.append(time.monotonic())
 
 
@@ -31,7 +31,7 @@ def test_fuzzed_links_keep_heartbeating_and_answering(tmp_path):
                    for name in ("gcs", "api", "gcs2")}
         clients["tcp"] = connect_pymavlink(f"tcp:{host}:{demo.tcp_port}")
         for m in clients.values():
-            assert m.wait_heartbeat(timeout=5)
+            assert wait_heartbeat_from(m, demo.sysid)
         # gcs2 binds an ephemeral port: learn it from where its heartbeats come from (pymavlink
         # keeps the senders of a udpin link in .clients)
         gcs2_port = next(iter(clients["gcs2"].clients))[1]

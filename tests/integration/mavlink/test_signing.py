@@ -4,7 +4,7 @@ still flows; a pymavlink client with the key is obeyed."""
 import pytest
 from pymavlink import mavutil
 
-from .conftest import connect_pymavlink, run_demo, wait_msg
+from .conftest import connect_pymavlink, run_demo, wait_heartbeat_from, wait_msg
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(90)]
 INSTANCE = 56
@@ -29,7 +29,7 @@ def test_signing_refuses_unsigned_commands_and_obeys_signed_ones(tmp_path):
         port = demo.udp("gcs").peer_port
         m = connect_pymavlink(f"udpin:127.0.0.1:{port}")
         try:
-            hb = m.wait_heartbeat(timeout=5)
+            hb = wait_heartbeat_from(m, demo.sysid)
             assert hb is not None and _carries_signature(hb)  # telemetry flows, signed
             ack = _speed(m, demo.sysid, 25.0)
             assert ack is not None and ack.result == mavutil.mavlink.MAV_RESULT_DENIED

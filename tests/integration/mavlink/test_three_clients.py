@@ -6,7 +6,7 @@ import time
 import pytest
 from pymavlink import mavutil
 
-from .conftest import connect_pymavlink, run_demo, run_mavsdk_client
+from .conftest import connect_pymavlink, run_demo, run_mavsdk_client, wait_heartbeat_from
 from .mavproxy_session import MavproxySession
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(150)]
@@ -21,7 +21,7 @@ def test_three_clients_at_once(tmp_path):
         t = threading.Thread(target=lambda: mavsdk_result.update(
             run_mavsdk_client(demo.udp("api").peer_port, 24.0, 3.0)))
         try:
-            assert script.wait_heartbeat(timeout=5)
+            assert wait_heartbeat_from(script, demo.sysid)
             assert mp.wait_for("online system", 15) is not None, mp.output()
             t.start()
             hb_times, ack_results = [], []
@@ -35,7 +35,7 @@ def test_three_clients_at_once(tmp_path):
                     next_cmd += 1.0
                 m = script.recv_match(type=["HEARTBEAT", "COMMAND_ACK"], blocking=True,
                                       timeout=0.2)
-                if m is None:
+                if m is None or m.get_srcSystem() != demo.sysid:
                     continue
                 if m.get_type() == "HEARTBEAT":
                     hb_times.append(time.monotonic())

@@ -39,6 +39,20 @@ def test_unsigned_commands_are_denied_while_signed_telemetry_flows():
     assert hbs and all(h.get_signed() for h in hbs)
 
 
+def test_signed_telemetry_is_accepted_by_a_client_that_starts_later():
+    key = bytes(range(32))
+    clock = [1.7e9]
+    w = World(EndpointConfig(signing_key=key))
+    w.ep._unix_time = lambda: clock[0]
+    w.run(0.0, 2.0)
+    clock[0] += 300.0  # a client with the key joins five minutes later
+    late = Gcs(w.ep, "gcs", GCS_PEER)
+    signing.enable(late.rx, key, 0, clock[0], sign_outgoing=False)
+    late.rx.signing.allow_unsigned_callback = None
+    hbs = of_type(late.decode(w.run(2.0, 3.1)), "HEARTBEAT")
+    assert hbs and all(h.get_signed() for h in hbs)
+
+
 def test_signed_commands_are_accepted():
     key = bytes(range(32))
     w = World(EndpointConfig(signing_key=key))
