@@ -189,6 +189,7 @@ class ProgressDisplay:
         self.is_tty = is_tty
         self._last: tuple[int, int | None] | None = None
         self._bar_shown = False
+        self._last_line = ""
 
     def text(self, line: str) -> None:
         self._clear()
@@ -197,6 +198,9 @@ class ProgressDisplay:
     def bar(self, tracker: LearnTracker, now_s: float) -> None:
         line = format_bar(tracker.progress_pct, tracker.phase, now_s - tracker.started_s)
         if self.is_tty:
+            if self._bar_shown and line == self._last_line:
+                return  # the line changes at most every 0.1 s (elapsed), so <= 10 redraws/s
+            self._last_line = line
             self.stream.write("\r\x1b[K" + line)
             self.stream.flush()
             self._bar_shown = True

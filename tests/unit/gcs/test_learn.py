@@ -165,3 +165,24 @@ def test_refused_start_exits_1(capsys):
     link = FakeLink(lambda m, lk: [(0.0, ack(m.command, mavlink.MAV_RESULT_UNSUPPORTED))])
     assert learn.run(link, _args(), io.StringIO()) == 1
     assert "learning not started: UNSUPPORTED" in capsys.readouterr().err
+
+
+class _Tty(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_tty_bar_is_redrawn_in_place_only_when_it_changes():
+    s = _Tty()
+    d = learn.ProgressDisplay(s, True)
+    t = _tracker()
+    d.bar(t, 0.0)
+    d.bar(t, 0.01)  # same text: not redrawn
+    d.text("Learning: solving")
+    t.progress_pct = 50
+    d.bar(t, 0.5)
+    d.end()
+    frames = s.getvalue().split("\r\x1b[K")
+    assert len(frames) == 4 and frames[0] == "" and frames[1].startswith("[---")
+    assert frames[2] == "  Learning: solving\n"
+    assert frames[3].startswith("[###############---") and frames[3].endswith("0.5 s\n")
