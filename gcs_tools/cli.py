@@ -27,7 +27,7 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 def parser(prog: str, description: str) -> OneLineParser:
-    return OneLineParser(prog=prog, description=description)
+    return OneLineParser(prog=prog, description=description.replace("``", ""))
 
 
 def finite_float(text: str) -> float:

@@ -171,18 +171,21 @@ def run(link, args, out=None) -> int:
     period = TTY_PERIOD_S if tty else LINE_PERIOD_S
     next_draw = t0 + period
     seen_at_draw = -1
-    while args.seconds is None or link.clock() - t0 < args.seconds:
-        msg = link.recv(max(0.0, next_draw - link.clock()))
-        if msg is not None:
-            t = update(t, msg)
-        now = link.clock()
-        if now >= next_draw:
-            next_draw = now + period
-            if tty:
-                screen.draw(format_panel(t))
-            elif t.messages != seen_at_draw:
-                print(format_line(t, now - t0), file=out, flush=True)
-            seen_at_draw = t.messages
+    try:
+        while args.seconds is None or link.clock() - t0 < args.seconds:
+            msg = link.recv(max(0.0, next_draw - link.clock()))
+            if msg is not None:
+                t = update(t, msg)
+            now = link.clock()
+            if now >= next_draw:
+                next_draw = now + period
+                if tty:
+                    screen.draw(format_panel(t))
+                elif t.messages != seen_at_draw:
+                    print(format_line(t, now - t0), file=out, flush=True)
+                seen_at_draw = t.messages
+    except KeyboardInterrupt:
+        pass  # Ctrl-C is how an open-ended watch ends
     return cli.EXIT_OK
 
 

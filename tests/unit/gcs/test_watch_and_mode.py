@@ -101,3 +101,15 @@ def test_mode_denied_exits_1(capsys):
                                    (0.02, statustext("Mode 13 not available"))])
     assert mode.main(["TAKEOFF"], connect=connect_to(link)) == 1
     assert "DENIED: Mode 13 not available" in capsys.readouterr().err
+
+
+def test_ctrl_c_ends_an_open_ended_watch_with_exit_0():
+    class Interrupting(FakeLink):
+        def recv(self, timeout_s):
+            if self.now > 1.0:
+                raise KeyboardInterrupt
+            return super().recv(timeout_s)
+
+    link = Interrupting()
+    assert watch.main([], connect=connect_to(link)) == 0
+    assert link.closed
