@@ -329,3 +329,7 @@ def markdown_table(definitions: Iterable[ParamDef] = PARAMETERS) -> str:
         rows.append(f"| {d.name} | {d.type.name} | {d.default:g} | {d.minimum:g} | "
                     f"{d.maximum:g} | {d.unit} | {access} | {d.description} |")
     return "\n".join(rows)
+
+
+if __name__ == "__main__":
+    print(markdown_table())

@@ -15,7 +15,6 @@ the learned gain and the learning data.
 from __future__ import annotations
 
 import json
-import math
 import os
 import tempfile
 from dataclasses import dataclass
@@ -119,7 +118,3 @@ class StateStore:
         finally:
             os.close(fd)
 
-
-def is_finite_number(value: object) -> bool:
-    """True for int/float values (not bool) that are finite."""
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)

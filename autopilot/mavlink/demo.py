@@ -62,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    print(f"MAVLink demo (fake vehicle) up, {plan.describe()}", flush=True)
+    print(f"MAVLink demo (fake vehicle) up, {server.describe()}", flush=True)
     deadline = None if args.duration_s is None else time.monotonic() + args.duration_s
     next_step = time.monotonic()
     while not stop.is_set():

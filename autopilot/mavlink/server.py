@@ -106,6 +106,17 @@ class MavlinkServer:
         """The local port a UDP link is bound to (gcs2 may be ephemeral)."""
         return self._udp[link].getsockname()[1]
 
+    def describe(self) -> str:
+        """The link plan with the ports actually bound (gcs2 may be ephemeral)."""
+        lines = [f"system id {self.plan.system_id}"]
+        for u in self.plan.udp:
+            local = self.udp_port(u.name) if u.name in self._udp else u.bind_port
+            lines.append(f"  {u.name:5s} udp {self.plan.host}:{local} -> {self.plan.host}:"
+                         f"{u.peer_port}")
+        if self.plan.tcp_port is not None:
+            lines.append(f"  tcp   listening on {self.plan.host}:{self.plan.tcp_port}")
+        return "\n".join(lines)
+
     def __enter__(self) -> MavlinkServer:
         self.start()
         return self
