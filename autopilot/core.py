@@ -17,6 +17,15 @@ good command.
 Gains: ``K0`` (a conservative integral-only gain; K0 = 0 is not admissible,
 irl-notes section 1) until a learned gain is applied; the model-based LQR-PI
 gain in BASELINE mode. A learning result changes the gain only if accepted.
+
+Repeated learning (not in the paper): a learning run is one episode from the
+gain in use followed by ``refine_stages`` episodes, each from the gain the
+previous one learned. On the nonlinear VFA the first episode, driven by the
+slow integral-only K0 (slowest pole -0.011 1/s), lets the operating point
+wander, and the data then mix the Jacobians of several operating points (cost
+gap 2e-6..8e-2 over seeds); under the first learned gain the loop is tight
+and the refinement lands within about 5e-5 of the Riccati gain (cost gap
+about 3e-8). Measured offline in this module's tests and the report.
 """
 
 from __future__ import annotations
@@ -35,6 +44,8 @@ from hfa_bus import AutopilotMode, LearningPhase
 
 N_DESIGN = 6
 N_CTRL = 2
+MIN_ROWS_PER_UNKNOWN = 1.8
+"""Least-squares rows per unknown a window must give (228 unknowns -> 411 intervals)."""
 
 
 @dataclass(frozen=True)
@@ -58,6 +69,8 @@ class ControlSettings:
     steady_time_s: float = 1.0
     u_lower: tuple[float, float] = (-0.2, -1.0)
     u_upper: tuple[float, float] = (0.2, 1.0)
+    refine_stages: int = 1
+    settle_s: float = 2.0
     seed: int = 0
     baseline_K: np.ndarray | None = field(default=None, compare=False)
 
@@ -94,6 +107,9 @@ class AutopilotCore:
         self.episodes = 0
         self.manual = False
         """MANUAL: the controller is off and the last command is held (open loop)."""
+        self._stage = 0
+        self._run_applied = False
+        self._next_stage_t: float | None = None
 
     # -- requests (from MAVLink or tests) -----------------------------------------------
     def set_setpoint(self, v_ft_s: float) -> Outcome:
@@ -118,28 +134,64 @@ class AutopilotCore:
         return True, ""
 
     def start_learning(self, t_s: float | None = None) -> Outcome:
+        """Start a learning run: one episode from the gain in use, then ``refine_stages``
+        episodes each from the gain the previous one learned (repeated learning, see
+        the module docstring). The run is one request: one progress, one final result."""
         if self.manual:
             return Outcome.refused("MANUAL: switch to GUIDED before learning")
         ok, why = self.steady()
         outcome = self.modes.request_learning(ok, why)
         if outcome.accepted:
-            s = self.s
-            k = max(1, round(s.interval_s / self._h()))
-            n = max(1, round(s.window_s / (k * self._h())))
-            self.episode = Episode(EpisodeSettings(
-                s.algorithm, s.n_z(), N_CTRL, self._h(), k, n, s.excitation_rms, s.band_rad_s,
-                s.n_sines, s.seed + self.episodes), self._last_t or 0.0)
             self.episodes += 1
-            self.events.append(f"learning started (Algorithm {s.algorithm}, "
-                               f"{self.episode.settings.window_s:.1f} s window)")
+            self._stage = 0
+            self._run_applied = False
+            self._next_stage_t = None
+            self._begin_episode()
         return outcome
+
+    @property
+    def stages(self) -> int:
+        return 1 + self.s.refine_stages
+
+    def _begin_episode(self) -> None:
+        s = self.s
+        k = max(1, round(s.interval_s / self._h()))
+        n = max(1, round(s.window_s / (k * self._h())))
+        n_z = s.n_z()
+        unknowns = n_z * (n_z + 1) // 2 + N_CTRL * n_z
+        n_min = math.ceil(MIN_ROWS_PER_UNKNOWN * unknowns)
+        if n < n_min:  # e.g. Algorithm 2's 228 unknowns: a longer window, said in the event
+            self.events.append(f"window extended to {n_min * k * self._h():.1f} s for "
+                               f"{unknowns} unknowns")
+            n = n_min
+        seed = s.seed + 1000 * self.episodes + self._stage
+        self.episode = Episode(EpisodeSettings(
+            s.algorithm, s.n_z(), N_CTRL, self._h(), k, n, s.excitation_rms, s.band_rad_s,
+            s.n_sines, seed), self._last_t or 0.0)
+        what = "learning started" if self._stage == 0 else "refinement started"
+        self.events.append(f"{what} (Algorithm {s.algorithm}, stage {self._stage + 1}/"
+                           f"{self.stages}, {self.episode.settings.window_s:.1f} s)")
+
+    @property
+    def learning_progress(self) -> float:
+        """0..1 over the whole run (all stages)."""
+        ep = self.episode
+        if ep is None:
+            return 0.0
+        if self.modes.mode is not AutopilotMode.LEARNING:
+            return 1.0
+        return min(1.0, (self._stage + ep.progress) / self.stages)
 
     def stop_learning(self) -> Outcome:
         if self.episode is None or self.modes.mode is not AutopilotMode.LEARNING:
             return Outcome.refused("no learning episode is running")
-        self.episode.abort("stopped by request")
-        self.modes.learning_finished(applied=False)
-        self.events.append("learning stopped; previous gain kept")
+        self._next_stage_t = None
+        if self.episode.phase in (LearningPhase.EXCITATION, LearningPhase.SOLVING):
+            self.episode.abort("stopped by request")
+        self.modes.learning_finished(applied=self._run_applied)
+        self.events.append("learning stopped; " + ("gain of the last accepted stage kept"
+                                                   if self._run_applied else
+                                                   "previous gain kept"))
         return Outcome.ok()
 
     def request_baseline(self) -> Outcome:
@@ -188,21 +240,42 @@ class AutopilotCore:
         return ep.data(), Q, np.diag(self.s.r_diag), self.gain.K
 
     def finish_learning(self, result: LearningResult) -> bool:
-        """Apply an accepted result; keep the gain in use otherwise. Returns applied."""
+        """Apply an accepted result; keep the gain in use otherwise. Returns applied.
+
+        After an accepted stage with refinement stages left, the next episode starts
+        once the loop has settled for ``settle_s`` under the new gain; a rejected
+        refinement ends the run keeping the gain of the last accepted stage.
+        """
         ep = self.episode
-        if ep is None:
+        if (ep is None or ep.phase is not LearningPhase.SOLVING
+                or self.modes.mode is not AutopilotMode.LEARNING):
+            # stopped, aborted or failsafe while solving: the result is discarded
+            self.events.append("learning result discarded: the episode had ended")
             return False
         ep.finish(result)
         self.last_result = result
         applied = self.gain.offer(result)
+        label = "learned gain" if self._stage == 0 else "refined gain"
         if applied:
             self.gain_updates += 1
-            self.events.append(f"learned gain applied ({result.iterations} iterations, "
+            self._run_applied = True
+            self.events.append(f"{label} applied ({result.iterations} it, "
                                f"rank {result.rank}/{result.n_unknowns})")
         else:
-            self.events.append(f"learning rejected: {result.reason}")
-        self.modes.learning_finished(applied)
+            self.events.append(f"{'learning' if self._stage == 0 else 'refinement'} "
+                               f"rejected: {result.reason}")
+        if applied and self._stage + 1 < self.stages:
+            self._stage += 1
+            self._next_stage_t = (self._last_t or 0.0) + self.s.settle_s
+            return applied
+        self.modes.learning_finished(self._run_applied)
         return applied
+
+    def _maybe_next_stage(self, t_s: float) -> None:
+        if (self._next_stage_t is not None and t_s >= self._next_stage_t
+                and self.modes.mode is AutopilotMode.LEARNING):
+            self._next_stage_t = None
+            self._begin_episode()
 
     # -- the control step ---------------------------------------------------------------
     def _h(self) -> float:
@@ -251,6 +324,7 @@ class AutopilotCore:
         self.tracking_error_ft_s = e
         Z_step = self._panel_samples(m, burst, e)
         z = Z_step[-1]
+        self._maybe_next_stage(m.t_s)
         ep = self.episode
         if (ep is not None and self._prev is not None and m.step == self._prev[0] + 1
                 and ep.phase is LearningPhase.EXCITATION and self._prev[2]):

@@ -29,6 +29,7 @@ def control_settings(values: Mapping[str, float], *, seed: int = 0,
         observer_pole=float(values["IRL_OBS_POLE"]),
         airspeed_min_ft_s=float(values["AS_MIN"]) * M_TO_FT,
         airspeed_max_ft_s=float(values["AS_MAX"]) * M_TO_FT,
+        refine_stages=int(values.get("IRL_REFINE", 1)),
         seed=seed,
         baseline_K=baseline_K,
     )

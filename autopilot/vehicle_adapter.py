@@ -69,7 +69,7 @@ class AutopilotVehicle:
                 plant_connected=mode not in (AutopilotMode.NO_PLANT, AutopilotMode.FAILSAFE),
                 failsafe=mode is AutopilotMode.FAILSAFE,
                 learning_phase=phase,
-                learning_progress=ep.progress if ep is not None else 0.0,
+                learning_progress=core.learning_progress,
                 learning_episode=core.episodes,
                 learning_result_text=text[:50],
                 learned_gain_present=core.modes.has_learned_gain,
