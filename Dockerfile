@@ -1,0 +1,36 @@
+# The project image: plant, autopilot, ground tools and HIL stubs (docker-compose.yml).
+#   docker build -t hfa-sitl:latest .
+#   docker run --rm -p 127.0.0.1:5760:5760 -e HFA_MAVLINK_BIND=0.0.0.0 hfa-sitl:latest
+# The default command is the whole emulator in one container (`python -m autopilot sitl`);
+# docker-compose.yml runs the plant and the autopilot as separate services instead.
+FROM python:3.11-slim-bookworm
+
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    # numba caches compiled plant code here (writable by the hfa user)
+    NUMBA_CACHE_DIR=/tmp/numba-cache
+
+WORKDIR /app
+# Dependencies first, so code edits do not reinstall numpy/scipy/numba/zenoh.
+COPY pyproject.toml README.md ./
+RUN mkdir -p hfa_bus plant_sim autopilot gcs_tools \
+    && touch hfa_bus/__init__.py plant_sim/__init__.py autopilot/__init__.py gcs_tools/__init__.py \
+    && pip install . \
+    && pip uninstall -y hfa-sitl \
+    && rm -rf hfa_bus plant_sim autopilot gcs_tools build *.egg-info
+COPY hfa_bus ./hfa_bus
+COPY plant_sim ./plant_sim
+COPY autopilot ./autopilot
+COPY gcs_tools ./gcs_tools
+COPY docker ./docker
+RUN pip install --no-deps . \
+    && useradd --create-home --uid 1000 hfa \
+    && mkdir -p /home/hfa/state && chown hfa /home/hfa/state
+
+USER hfa
+ENV HFA_STATE_DIR=/home/hfa/state
+# MAVLink: UDP 18570 -> 14550 (GCS), 14580 -> 14540 (API), TCP 5760 (any number of clients)
+EXPOSE 5760/tcp 18570/udp 14580/udp
+CMD ["python", "-m", "autopilot", "sitl"]

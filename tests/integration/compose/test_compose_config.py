@@ -1,0 +1,88 @@
+"""docker-compose.yml is valid for a real compose implementation and wired as documented."""
+
+from __future__ import annotations
+
+import json
+from importlib.metadata import version
+
+import pytest
+import zenoh
+
+from tests.integration.compose.compose_local import (
+    REPO,
+    resolved_config,
+    run_compose,
+    volume_mounts,
+)
+
+pytestmark = pytest.mark.integration
+
+
+@pytest.fixture(scope="module")
+def config() -> dict:
+    return resolved_config("test")
+
+
+def test_compose_file_validates_with_docker_compose_config():
+    result = run_compose("config", "--quiet")
+    assert result.returncode == 0, result.stderr
+
+
+def test_a_broken_compose_file_is_rejected_so_the_validation_is_real(tmp_path):
+    bad = tmp_path / "docker-compose.yml"
+    bad.write_text("services:\n  plant:\n    image: hfa-sitl:latest\n    ports: 5760\n")
+    result = run_compose("config", "--quiet", compose_file=bad)
+    assert result.returncode != 0
+    assert "ports" in result.stderr
+
+
+def test_router_image_tag_is_the_pinned_eclipse_zenoh_version_with_its_config_mounted(config):
+    router = config["services"]["zenoh-router"]
+    assert router["image"] == f"eclipse/zenoh:{version('eclipse-zenoh')}" == "eclipse/zenoh:1.10.2"
+    assert router["command"] == ["--config", "/zenoh/config.json5"]
+    mounts = [(src, ro) for src, dst, ro in volume_mounts(router) if dst == "/zenoh/config.json5"]
+    assert len(mounts) == 1 and mounts[0][1], "config must be mounted read-only"
+    assert (REPO / "docker" / "zenoh-router.json5").samefile(mounts[0][0])
+
+
+def test_router_config_parses_with_zenoh_and_listens_where_the_services_connect(config):
+    conf = zenoh.Config.from_file(str(REPO / "docker" / "zenoh-router.json5"))
+    assert json.loads(conf.get_json("mode")) == "router"
+    assert json.loads(conf.get_json("scouting/multicast/enabled")) is False
+    assert json.loads(conf.get_json("transport/link/tx/lease")) == 1000
+    listen = json.loads(conf.get_json("listen/endpoints"))
+    ports = {ep.rsplit(":", 1)[1] for ep in listen}
+    for name in ("plant", "autopilot"):
+        env = config["services"][name]["environment"]
+        assert env["HFA_ZENOH_MODE"] == "client"
+        host, port = env["HFA_ZENOH_CONNECT"].split("/", 1)[1].split(":")
+        assert host == "zenoh-router" and port in ports
+
+
+def test_published_ports_are_on_loopback_only(config):
+    for name, svc in config["services"].items():
+        for p in svc.get("ports", []):
+            assert p.startswith("127.0.0.1:"), f"{name} publishes {p} beyond loopback"
+    assert "127.0.0.1:5760:5760/tcp" in config["services"]["autopilot"]["ports"]
+
+
+def test_services_are_configured_by_environment_with_defaults(config):
+    plant = config["services"]["plant"]["environment"]
+    assert plant["HFA_SYNC"] == "realtime" and plant["HFA_VEHICLE"] == "vfa1"
+    assert plant["HFA_SENSOR_HZ"] == "100" and plant["HFA_MEASUREMENT"] == "full"
+    assert config["services"]["autopilot"]["environment"]["HFA_MAVLINK_BIND"] == "0.0.0.0"
+
+
+def test_long_running_services_have_healthchecks_and_wait_for_healthy_dependencies(config):
+    s = config["services"]
+    for name in ("zenoh-router", "plant", "autopilot"):
+        assert s[name]["healthcheck"]["test"], name
+    assert s["plant"]["depends_on"]["zenoh-router"]["condition"] == "service_healthy"
+    assert s["gcs-check"]["depends_on"]["autopilot"]["condition"] == "service_healthy"
+    assert s["gcs-check"]["profiles"] == ["test"]
+
+
+def test_project_image_runs_the_repository_as_its_workdir():
+    text = (REPO / "Dockerfile").read_text()
+    assert "WORKDIR /app" in text and "COPY docker ./docker" in text
+    assert "FROM python:3.11" in text
