@@ -62,8 +62,23 @@ def build_autopilot(bus: Bus, vehicle: str, state_dir: str | Path, *,
     if learned is not None:
         log.info("learned gain reloaded from %s", store.path("learned_gain"))
 
-    def on_param_change(name: str, _value) -> None:
+    reverting: list[bool] = []  # non-empty while a refused CTRL_BASELINE is put back
+
+    def on_param_change(name: str, value) -> None:
         if name.startswith(("IRL_K", "IRL_STATUS", "IRL_ITERS", "IRL_ERR", "TEL_")):
+            return
+        if name == "CTRL_BASELINE":
+            if reverting:
+                return
+            with service.lock:
+                outcome = core.request_baseline() if value else core.request_hold()
+            if not outcome.accepted:  # put the parameter back: it must say what flies
+                log.warning("CTRL_BASELINE=%s refused: %s", value, outcome.reason)
+                reverting.append(True)
+                try:
+                    params.set_internal("CTRL_BASELINE", 0 if value else 1)
+                finally:
+                    reverting.clear()
             return
         with service.lock:
             outcome = core.reconfigure(control_settings(params.values(), seed=seed,

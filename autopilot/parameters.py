@@ -91,7 +91,9 @@ def _i(name, default, lo, hi, unit, text, ro=False) -> ParamDef:
     return ParamDef(name, ParamType.INT32, default, lo, hi, unit, text, ro)
 
 
-_Q_DEFAULTS = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 10.0)
+# Cost weights: Q = I on z = [x_p'; e], R = 10 I (the learning presets' default_weights; the
+# paper's Table 2 is missing from our copy).
+_Q_DEFAULTS = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
 _Q_UNITS = ("(ft/s^2)^-2", "(rad/s)^-2", "(rad/s)^-2", "(rad/s^2)^-2", "(rad/s)^-2",
             "(rad/s^2)^-2", "(ft/s)^-2")
 # An integral-only K0 (seed paper Remark 11's K0 = 0 is not admissible, irl-notes section 1):
@@ -106,14 +108,21 @@ PARAMETERS: tuple[ParamDef, ...] = (
        "Cruise airspeed (DO_CHANGE_SPEED -2 returns here); trim 68 ft/s"),
     *(_r(f"LQR_Q_{s}", q, 0.0, 1e6, u, f"LQR state weight Q[{k},{k}] on {s}' (eq. 16 cost)")
       for k, (s, q, u) in enumerate(zip(AUG_STATE_NAMES, _Q_DEFAULTS, _Q_UNITS, strict=True))),
-    _r("LQR_R_AO", 1.0, 1e-6, 1e6, "(rad/s)^-2", "LQR input weight R[0,0] on delta_ao'"),
-    _r("LQR_R_EC", 1.0, 1e-6, 1e6, "(rad/s)^-2", "LQR input weight R[1,1] on delta_ec'"),
-    _r("EXC_RMS", 1e-4, 0.0, 0.05, "rad", "Excitation rms per input channel"),
-    _r("EXC_W_MIN", 0.2, 0.01, 500.0, "rad/s", "Lowest excitation frequency"),
-    _r("EXC_W_MAX", 50.0, 0.01, 500.0, "rad/s", "Highest excitation frequency"),
+    _r("LQR_R_AO", 10.0, 1e-6, 1e6, "(rad/s)^-2", "LQR input weight R[0,0] on delta_ao'"),
+    _r("LQR_R_EC", 10.0, 1e-6, 1e6, "(rad/s)^-2", "LQR input weight R[1,1] on delta_ec'"),
+    # Excitation and window of the sampled-data protocol (100 Hz control, 2.5 ms bursts),
+    # measured on the nonlinear VFA at eta = 5 deg over 10 seeds: 2-30 rad/s at 3e-7 rad/s rms
+    # keeps the phugoid (0.75 rad/s) out of the data, and the first episode from K0 lands at
+    # a median cost gap of 2.7e-6 (worst 9.9e-6); a band from 0.2 rad/s let the operating point
+    # wander (median 2.9e-3, one seed rejected). The error grows with the rms (nonlinearity).
+    _r("EXC_RMS", 3e-7, 0.0, 0.05, "rad/s", "Excitation rms per input channel (on v)"),
+    _r("EXC_W_MIN", 2.0, 0.01, 500.0, "rad/s", "Lowest excitation frequency"),
+    _r("EXC_W_MAX", 30.0, 0.01, 500.0, "rad/s", "Highest excitation frequency"),
     _i("EXC_NSINES", 50, 1, 500, "", "Sinusoids per excitation channel"),
-    _r("IRL_WINDOW", 10.0, 1.0, 120.0, "s", "Learning data window N*dT"),
-    _r("IRL_DT", 0.02, 0.001, 1.0, "s", "Learning interval dT"),
+    _r("IRL_WINDOW", 10.4, 1.0, 120.0, "s", "Learning data window N*dT (longer if needed)"),
+    _r("IRL_DT", 0.05, 0.001, 1.0, "s", "Learning interval dT (whole control steps)"),
+    _i("IRL_REFINE", 1, 0, 5, "", "Refinement episodes from the learned gain per run"),
+    _i("CTRL_BASELINE", 0, 0, 1, "", "1: fly the model-based LQR-PI baseline gain"),
     _i("IRL_ALGO", 1, 1, 2, "", "1 full-state (Algorithm 1), 2 output feedback (Algorithm 2)"),
     _r("IRL_OBS_POLE", -5.0, -50.0, -0.1, "rad/s", "Algorithm 2 observer pole (all at this)"),
     _r("IRL_K0_I0", _K0_DEFAULTS[0], -10.0, 10.0, "rad/ft", "Initial gain K0 on e, delta_ao"),
