@@ -152,6 +152,39 @@ def learning_results(d: FlightData) -> list[tuple[float, str]]:
     return [(a, phase_name(k)) for a, _, k in done]
 
 
+OUTLIER_SPAN_RATIO = 10.0  # full range > 10x the 1..99 % range: zoom on the bulk of the data
+
+
+def robust_limits(values: list[float]) -> tuple[float, float, int] | None:
+    """Y limits that keep a diverging sample from flattening the rest of the plot.
+
+    None when the data fit as they are; else (low, high, samples outside), where low/high
+    are the 1st and 99th percentiles padded by 10 % of their span (at least 0.5 units).
+    """
+    import numpy as np
+
+    if len(values) < 10:
+        return None
+    v = np.asarray(values, dtype=float)
+    lo, hi = np.percentile(v, [1.0, 99.0])
+    full = float(v.max() - v.min())
+    span = float(hi - lo)
+    if full <= OUTLIER_SPAN_RATIO * max(span, 1e-9):
+        return None
+    pad = max(0.1 * span, 0.5)
+    low, high = float(lo) - pad, float(hi) + pad
+    return low, high, int(np.count_nonzero((v < low) | (v > high)))
+
+
+def _zoom(ax, series: list[Series], what: str, notes: list[str]) -> None:
+    values = [x for s in series for x in s.v]
+    lim = robust_limits(values)
+    if lim is not None:
+        ax.set_ylim(lim[0], lim[1])
+        notes.append(f"{what}: {lim[2]} samples outside the plotted range "
+                     f"(min {min(values):.4g}, max {max(values):.4g})")
+
+
 def render(d: FlightData, out_path: str, title: str) -> list[str]:
     """Write the PNG; returns notes about what was (not) in the log."""
     import matplotlib
@@ -172,6 +205,7 @@ def render(d: FlightData, out_path: str, title: str) -> list[str]:
     else:
         notes.append("no AS_SP setpoint")
     ax_v.set_ylabel("airspeed, m/s")
+    _zoom(ax_v, [d.airspeed_m_s, d.setpoint_m_s], "airspeed", notes)
     sec = ax_v.secondary_yaxis("right", functions=(lambda v: v / M_PER_FT,
                                                    lambda v: v * M_PER_FT))
     sec.set_ylabel("ft/s")
@@ -181,10 +215,12 @@ def render(d: FlightData, out_path: str, title: str) -> list[str]:
         for ch, s in sorted(servos.items()):
             ax_s.plot(s.t, s.v, label=f"servo {ch}", lw=1.0)
         ax_s.set_ylabel("SERVO_OUTPUT_RAW, us")
+        _zoom(ax_s, list(servos.values()), "servos", notes)
     elif d.other_values:
         for name, s in sorted(d.other_values.items()):
             ax_s.plot(s.t, s.v, label=name, lw=1.0)
         ax_s.set_ylabel("named values")
+        _zoom(ax_s, list(d.other_values.values()), "named values", notes)
     else:
         notes.append("no control-surface data (no SERVO_OUTPUT_RAW); pitch and throttle shown")
         if len(d.pitch_deg):
@@ -192,11 +228,13 @@ def render(d: FlightData, out_path: str, title: str) -> list[str]:
         if len(d.throttle_pct):
             ax_s.plot(d.throttle_pct.t, d.throttle_pct.v, label="throttle, % (VFR_HUD)", lw=1.0)
         ax_s.set_ylabel("pitch deg / throttle %")
+        _zoom(ax_s, [d.pitch_deg, d.throttle_pct], "pitch/throttle", notes)
         ax_s.set_title("no control-surface data in this log", fontsize=9, loc="right")
 
     if len(d.error_m_s):
         ax_e.plot(d.error_m_s.t, d.error_m_s.v, label="tracking error (AS_ERR)", lw=1.0,
                   color="tab:red")
+        _zoom(ax_e, [d.error_m_s], "tracking error", notes)
     ax_e.axhline(0.0, color="k", lw=0.5)
     ax_e.set_ylabel("setpoint - airspeed, m/s")
     ax_e.set_xlabel("time since log start, s")

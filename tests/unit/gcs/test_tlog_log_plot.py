@@ -135,3 +135,15 @@ def test_nan_values_are_not_plotted():
     s.add(0.0, math.nan)
     s.add(1.0, 2.0)
     assert (s.t, s.v) == ([1.0], [2.0])
+
+
+def test_a_diverging_sample_does_not_flatten_the_plot():
+    values = [20.0 + 0.01 * k for k in range(200)] + [-2e7]
+    low, high, outside = plot.robust_limits(values)
+    assert outside == 1
+    assert 19.0 < low < 20.0 and 22.0 < high < 23.0  # percentiles 1/99 padded by >= 0.5
+
+
+def test_well_behaved_data_keep_automatic_limits():
+    assert plot.robust_limits([20.0 + 0.01 * k for k in range(200)]) is None
+    assert plot.robust_limits([1.0, 1e9]) is None  # too few samples to judge
