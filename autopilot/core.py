@@ -150,6 +150,11 @@ class AutopilotCore:
         return outcome
 
     @property
+    def run_applied(self) -> bool:
+        """Whether the current (or last) learning run applied a gain in any stage."""
+        return self._run_applied
+
+    @property
     def stages(self) -> int:
         return 1 + self.s.refine_stages
 

@@ -33,6 +33,24 @@ _PHASE = {BusPhase.IDLE: LearningPhase.IDLE, BusPhase.STEADY_CHECK: LearningPhas
 MAX_THRUST_LBF = 2000.0
 
 
+def _run_phase(core) -> LearningPhase:
+    """The phase of the learning RUN (stages included) as the endpoint expects it.
+
+    Between stages the episode has ended but the run goes on: shown as WAITING_STEADY
+    (settling under the new gain). After the run: APPLIED if any stage applied a gain.
+    """
+    ep = core.episode
+    if ep is None:
+        return LearningPhase.IDLE
+    if core.modes.mode is AutopilotMode.LEARNING:
+        if ep.phase in (BusPhase.APPLIED, BusPhase.REJECTED):
+            return LearningPhase.WAITING_STEADY
+        return _PHASE[ep.phase]
+    if core.run_applied:
+        return LearningPhase.APPLIED
+    return _PHASE[ep.phase] if ep.phase is not BusPhase.EXCITATION else LearningPhase.REJECTED
+
+
 def _outcome(o: CoreOutcome) -> Outcome:
     return Outcome.ok() if o.accepted else Outcome.denied(o.reason)
 
@@ -54,7 +72,7 @@ class AutopilotVehicle:
             m = svc.last_measurement
             ep = core.episode
             mode = core.modes.mode
-            phase = _PHASE[ep.phase] if ep is not None else LearningPhase.IDLE
+            phase = _run_phase(core)
             result = core.last_result
             text = ""
             if ep is not None and ep.phase is BusPhase.REJECTED:
@@ -131,8 +149,7 @@ class AutopilotVehicle:
         """Write IRL_STATUS and, after a learned gain, IRL_K*/IRL_ITERS/IRL_ERR (on change)."""
         with self.service.lock:
             core = self.service.core
-            ep = core.episode
-            phase = _PHASE[ep.phase] if ep is not None else LearningPhase.IDLE
+            phase = _run_phase(core)
             result = core.last_result
             K = core.gain.K if core.modes.has_learned_gain else None
         key = (phase, id(result), core.gain_updates)

@@ -1,0 +1,213 @@
+"""Run the plant and the autopilot as real processes on loopback, and watch them.
+
+- ``Services``: starts ``python -m plant_sim run`` (zenoh listener on a free
+  port) and ``python -m autopilot run`` (connecting to it, MAVLink on a given
+  instance), logs to files, stops both by PID.
+- ``Observer``: a zenoh peer on the same endpoint recording ``GroundTruth``
+  (time, airspeed) and the latest ``AutopilotStatus`` / ``PlantStatus``.
+- ``Gcs``: a pymavlink client on the instance's GCS port with acked commands
+  and parameter get/set.
+Every wait is bounded in wall time.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+from pymavlink import mavutil
+
+from hfa_bus import (
+    AutopilotStatus,
+    GroundTruth,
+    Keys,
+    PlantStatus,
+    ZenohBus,
+    ZenohConfig,
+    subscribe_messages,
+)
+from hfa_bus.units import M_TO_FT
+
+REPO = Path(__file__).resolve().parents[3]
+
+
+def free_tcp_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_for(predicate, timeout_s: float, what: str, poll_s: float = 0.05):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(poll_s)
+    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+
+
+class Process:
+    """A child process with its output in a log file; stopped by PID."""
+
+    def __init__(self, name: str, argv: list[str], log_dir: Path, env: dict | None = None):
+        self.name = name
+        self.log_path = log_dir / f"{name}.log"
+        self._log = open(self.log_path, "w")  # noqa: SIM115 - closed in stop()
+        self.proc = subprocess.Popen(
+            [sys.executable, *argv], cwd=REPO, stdout=self._log, stderr=subprocess.STDOUT,
+            env=dict(os.environ, PYTHONUNBUFFERED="1", **(env or {})))
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def kill9(self) -> None:
+        os.kill(self.proc.pid, signal.SIGKILL)
+        self.proc.wait(timeout=10)
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=10)
+        self._log.close()
+
+    def log(self) -> str:
+        if not self._log.closed:
+            self._log.flush()
+        return self.log_path.read_text()
+
+
+class Observer:
+    """Records ground truth and status from the bus (a zenoh peer of its own)."""
+
+    def __init__(self, endpoints: tuple[str, ...], vehicle: str = "vfa1"):
+        self.bus = ZenohBus.open(ZenohConfig(connect=tuple(endpoints)))
+        keys = Keys(vehicle)
+        self.truth: list[tuple[float, float]] = []  # (sim time s, V ft/s)
+        self.status: AutopilotStatus | None = None
+        self.plant: PlantStatus | None = None
+        self._lock = threading.Lock()
+        self._subs = [
+            subscribe_messages(self.bus, keys.ground_truth, GroundTruth, self._on_truth),
+            subscribe_messages(self.bus, keys.autopilot_status, AutopilotStatus,
+                               lambda m: setattr(self, "status", m)),
+            subscribe_messages(self.bus, keys.plant_status, PlantStatus,
+                               lambda m: setattr(self, "plant", m)),
+        ]
+
+    def _on_truth(self, m: GroundTruth) -> None:
+        with self._lock:
+            if self.truth and m.time_ns * 1e-9 < self.truth[-1][0]:
+                self.truth.clear()  # the plant restarted or reset
+            self.truth.append((m.time_ns * 1e-9, m.airspeed_m_s * M_TO_FT))
+
+    def sim_time(self) -> float:
+        with self._lock:
+            return self.truth[-1][0] if self.truth else -1.0
+
+    def window(self, t0: float, t1: float) -> list[tuple[float, float]]:
+        with self._lock:
+            return [(t, v) for t, v in self.truth if t0 <= t <= t1]
+
+    def wait_sim_time(self, t_s: float, timeout_s: float) -> None:
+        wait_for(lambda: self.sim_time() >= t_s, timeout_s, f"sim time {t_s} s")
+
+    def close(self) -> None:
+        for s in self._subs:
+            s.close()
+        self.bus.close()
+
+
+class Gcs:
+    """pymavlink client on the autopilot's GCS push port of ``instance``."""
+
+    def __init__(self, instance: int):
+        self.m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{14550 + instance}",
+                                            source_system=255, source_component=190)
+        self.hb = self.m.wait_heartbeat(timeout=20)
+        if self.hb is None:
+            raise AssertionError("no heartbeat from the autopilot")
+        self.target = (self.m.target_system, self.m.target_component)
+
+    def command(self, command: int, *params: float, timeout_s: float = 5.0,
+                final: bool = True):
+        """COMMAND_LONG; returns the final COMMAND_ACK (IN_PROGRESS acks are skipped)."""
+        p = list(params) + [0.0] * (7 - len(params))
+        self.m.mav.command_long_send(*self.target, command, 0, *p)
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            ack = self.m.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.5)
+            if ack is None or ack.command != command:
+                continue
+            if final and ack.result == mavutil.mavlink.MAV_RESULT_IN_PROGRESS:
+                continue
+            return ack
+        raise AssertionError(f"no final ack for command {command} in {timeout_s} s")
+
+    def set_param(self, name: str, value: float, timeout_s: float = 5.0) -> float:
+        self.m.mav.param_set_send(*self.target, name.encode(), float(value),
+                                  mavutil.mavlink.MAV_PARAM_TYPE_REAL32)
+        return self._param_value(name, timeout_s)
+
+    def get_param(self, name: str, timeout_s: float = 5.0) -> float:
+        self.m.mav.param_request_read_send(*self.target, name.encode(), -1)
+        return self._param_value(name, timeout_s)
+
+    def _param_value(self, name: str, timeout_s: float) -> float:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            msg = self.m.recv_match(type="PARAM_VALUE", blocking=True, timeout=0.5)
+            if msg is not None and msg.param_id == name:
+                return float(msg.param_value)
+        raise AssertionError(f"no PARAM_VALUE for {name}")
+
+    def close(self) -> None:
+        self.m.close()
+
+
+class Services:
+    """Plant + autopilot processes wired over zenoh on a free loopback port."""
+
+    def __init__(self, log_dir: Path, state_dir: Path, instance: int, *,
+                 plant_args: tuple[str, ...] = (), autopilot_args: tuple[str, ...] = ()):
+        self.endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
+        """The plant listens here; the autopilot connects."""
+        self.autopilot_endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
+        """The autopilot listens here (peers do not route for each other)."""
+        self.log_dir, self.state_dir, self.instance = log_dir, state_dir, instance
+        self.plant_args, self.autopilot_args = plant_args, autopilot_args
+        self.plant: Process | None = None
+        self.autopilot: Process | None = None
+
+    def start_plant(self) -> Process:
+        self.plant = Process("plant", ["-m", "plant_sim", "run", "--listen", self.endpoint,
+                                       *self.plant_args], self.log_dir)
+        return self.plant
+
+    def start_autopilot(self) -> Process:
+        self.autopilot = Process(
+            "autopilot", ["-m", "autopilot", "run", "--connect", self.endpoint,
+                          "--listen", self.autopilot_endpoint,
+                          "--state-dir", str(self.state_dir), "--instance",
+                          str(self.instance), *self.autopilot_args], self.log_dir)
+        return self.autopilot
+
+    @property
+    def endpoints(self) -> tuple[str, str]:
+        return (self.endpoint, self.autopilot_endpoint)
+
+    def stop(self) -> None:
+        for p in (self.autopilot, self.plant):
+            if p is not None:
+                p.stop()

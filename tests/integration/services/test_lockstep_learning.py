@@ -1,0 +1,95 @@
+"""Issue 4 acceptance: plant and autopilot as two processes over zenoh, lockstep.
+
+A learning run (episode + refinement) started over MAVLink completes; its gain
+meets the nonlinear bars of the learning issue (closed-loop cost on the
+linearization within 1e-3 of the LQR-PI optimum); after a +5 ft/s step the
+airspeed settles within 0.1 ft/s of the new setpoint and stays there; the
+model-based baseline flies the same step in the same run and the two tracking
+errors (integral of |e|) are within 10 % of each other.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pymavlink import mavutil
+
+from autopilot.learning.augmented import augment, lqr_pi, relative_cost_gap
+from autopilot.parameters import gain_name
+from hfa_bus import AutopilotMode
+from hfa_bus.units import FT_TO_M
+from plant_sim.linearize import design_model
+
+from .harness import Gcs, Observer, Services, wait_for
+
+pytestmark = pytest.mark.integration
+INSTANCE = 80
+STEP_FT_S = 5.0
+BAND_FT_S = 0.1
+WINDOW_S = 40.0  # sim time observed after each step
+
+
+def _step_metrics(obs: Observer, t0: float, target: float):
+    """(settling time, integral |e|, worst |e| in the last 10 s) of a step at sim time t0."""
+    obs.wait_sim_time(t0 + WINDOW_S, timeout_s=120)
+    samples = obs.window(t0, t0 + WINDOW_S)
+    t = np.array([s[0] for s in samples])
+    e = np.array([s[1] for s in samples]) - target
+    outside = np.nonzero(np.abs(e) > BAND_FT_S)[0]
+    settle = (t[outside[-1]] - t0) if len(outside) else 0.0
+    iae = float(np.trapezoid(np.abs(e), t))
+    tail = float(np.max(np.abs(e[t > t0 + WINDOW_S - 10.0])))
+    return settle, iae, tail
+
+
+def _fly_step(gcs: Gcs, obs: Observer, from_ft_s: float, to_ft_s: float):
+    ack = gcs.command(mavutil.mavlink.MAV_CMD_DO_CHANGE_SPEED, 0, to_ft_s * FT_TO_M, -1)
+    assert ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED
+    t0 = obs.sim_time()
+    return _step_metrics(obs, t0, to_ft_s)
+
+
+def test_learning_run_then_step_tracks_like_the_baseline(tmp_path):
+    svc = Services(tmp_path, tmp_path / "state", INSTANCE, plant_args=("--sync", "lockstep"))
+    obs = gcs = None
+    try:
+        svc.start_plant()
+        svc.start_autopilot()
+        obs = Observer(svc.endpoints)
+        gcs = Gcs(INSTANCE)
+        wait_for(lambda: obs.status is not None and obs.status.mode == AutopilotMode.HOLD,
+                 30, "autopilot in HOLD")
+        obs.wait_sim_time(3.0, timeout_s=60)
+
+        ack = gcs.command(mavutil.mavlink.MAV_CMD_USER_1, timeout_s=240)
+        assert ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED, svc.autopilot.log()[-2000:]
+        assert gcs.get_param("IRL_K_VALID") == 1
+        K = np.array([[gcs.get_param(gain_name(i, j)) for j in range(7)] for i in range(2)])
+
+        dm = design_model(math.radians(5.0))
+        system = augment(dm.A, dm.B, dm.C)
+        Q, R = np.eye(7), 10.0 * np.eye(2)
+        K_lqr, _ = lqr_pi(system, Q, R)
+        gap = relative_cost_gap(system, K, Q, R)
+        rel = np.linalg.norm(K - K_lqr) / np.linalg.norm(K_lqr)
+        print(f"learned over the bus: ||K - K_lqr|| / ||K_lqr|| = {rel:.2e}, cost gap {gap:.2e}")
+        assert gap <= 1e-3  # the nonlinear bar of the learning issue (median)
+
+        settle_l, iae_l, tail_l = _fly_step(gcs, obs, 68.0, 68.0 + STEP_FT_S)
+        print(f"learned gain: settles in {settle_l:.2f} s, IAE {iae_l:.4f} ft, tail {tail_l:.4f}")
+        assert settle_l < WINDOW_S - 10.0 and tail_l <= BAND_FT_S
+
+        _fly_step(gcs, obs, 68.0 + STEP_FT_S, 68.0)  # back to trim speed
+        assert gcs.set_param("CTRL_BASELINE", 1) == 1
+        wait_for(lambda: obs.status.mode == AutopilotMode.BASELINE, 10, "BASELINE mode")
+        settle_b, iae_b, tail_b = _fly_step(gcs, obs, 68.0, 68.0 + STEP_FT_S)
+        print(f"baseline gain: settles in {settle_b:.2f} s, IAE {iae_b:.4f} ft, tail {tail_b:.4f}")
+        assert settle_b < WINDOW_S - 10.0 and tail_b <= BAND_FT_S
+        assert abs(iae_l - iae_b) <= 0.10 * iae_b
+    finally:
+        for c in (gcs, obs):
+            if c is not None:
+                c.close()
+        svc.stop()
