@@ -193,6 +193,7 @@ class _PolicyEvaluator:
 
 def solve_policy_iteration(data: IrlData, Q, R, K0, *, n_integral: int = 1, tol: float = 1e-10,
                            max_iter: int = 30, rank_rtol: float = 1e-10,
+                           psd_rtol: float = 1e-3,
                            factored: FactoredData | None = None) -> LearningResult:
     """Model-free policy iteration on eq. (26) from the data of one learning window.
 
@@ -204,6 +205,13 @@ def solve_policy_iteration(data: IrlData, Q, R, K0, *, n_integral: int = 1, tol:
     n_integral : trailing entries of ``z`` that are tracking errors (their ``K0`` columns are
         the integral gain).
     tol, max_iter : stopping rule ``||P_i - P_{i-1}||_F <= tol ||P_i||_F``.
+    rank_rtol : pivots of the scaled data below this fraction of the largest count as zero.
+    psd_rtol : the final ``P`` is rejected when an eigenvalue is below ``-psd_rtol`` times the
+        largest. Algorithm 2's ``P_bar = M_bar^T P M_bar`` is singular (rank 7 of 19) and its
+        null-space eigenvalues are estimation noise of either sign, hence the tolerance. The
+        same test on ``P_0`` detects a ``K0`` that the data show is not stabilizing (Lyapunov:
+        for a Hurwitz ``A - B K0`` and ``Q_0 >= 0`` the solution is semidefinite; for an
+        unstable one it is clearly indefinite).
     factored : a :class:`FactoredData` of ``data`` to reuse (repeated solves, benchmarks).
 
     Returns a :class:`LearningResult`; ``accepted`` only when every check passed. ``P_0`` is
@@ -265,7 +273,7 @@ def solve_policy_iteration(data: IrlData, Q, R, K0, *, n_integral: int = 1, tol:
             return _reject(checks.NON_FINITE, f"iterate {it} is not finite", K=K, P=Ps[-1],
                            iterations=it, K_history=tuple(Ks), P_history=tuple(Ps), **info)
         if it == 1:
-            problem = checks.psd_problem(unptilde(p, n_z))
+            problem = checks.psd_problem(unptilde(p, n_z), psd_rtol)
             if problem:
                 return _reject(checks.K0_NOT_STABILIZING,
                                f"the data show K0 is not stabilizing: P_0 {problem[2:]}",
@@ -285,10 +293,10 @@ def solve_policy_iteration(data: IrlData, Q, R, K0, *, n_integral: int = 1, tol:
         return _reject(checks.NOT_CONVERGED,
                        f"no convergence in {max_iter} iterations (last relative change "
                        f"{change:.3g})", K=K, P=Ps[-1], residual=residual, **hist, **info)
-    problem = checks.psd_problem(Ps[-1])
+    problem = checks.psd_problem(Ps[-1], psd_rtol)
     if problem:
-        return _reject(checks.P_NOT_PSD, f"final {problem}", K=K, P=Ps[-1], residual=residual,
-                       **hist, **info)
+        return _reject(checks.P_NOT_PSD, f"final {problem}", K=K, P=Ps[-1],
+                       residual=residual, **hist, **info)
     return LearningResult(accepted=True, reason=None, reason_code="", K=K, P=Ps[-1],
                           converged=True, residual=residual, **hist, **info)
 

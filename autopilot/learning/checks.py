@@ -10,9 +10,10 @@ Codes (``LearningResult.reason_code``):
 - ``not_enough_data``: fewer rows than unknowns.
 - ``rank_deficient``: ``rank [I_zz, I_zv] < q + m n_z`` (Jiang & Jiang 2012, Lemma 6; the
   paper's Remark 7), e.g. identical excitation on both inputs (35 of 42 on the VFA).
-- ``k0_not_stabilizing``: the first policy evaluation gives a ``P_0`` that is not positive
-  semidefinite: by Lyapunov's theorem the data show ``A - B K0`` is not Hurwitz.
-- ``p_not_psd``: a later ``P_i`` or the final one is not positive semidefinite.
+- ``k0_not_stabilizing``: the first policy evaluation gives a ``P_0`` that is clearly
+  indefinite: by Lyapunov's theorem the data show ``A - B K0`` is not Hurwitz.
+- ``p_not_psd``: the final ``P`` has a clearly negative eigenvalue (below ``-1e-3`` times
+  the largest by default).
 - ``not_converged``: the stopping rule was not met within the iteration limit, or the iterates
   grew without bound.
 """
@@ -49,7 +50,7 @@ def k0_problem(K0, n_z: int, m: int, n_integral: int) -> str | None:
     return None
 
 
-def psd_problem(P, rel_tol: float = 1e-8) -> str | None:
+def psd_problem(P, rel_tol: float = 1e-3) -> str | None:
     """Reason text when symmetric ``P`` has an eigenvalue below ``-rel_tol * max|eig|``."""
     if not np.isfinite(P.sum()):
         return "P is not finite"
