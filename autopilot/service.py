@@ -80,6 +80,7 @@ class AutopilotService:
         self._future: Future | None = None
         self._last_sensor_wall = -math.inf
         self._last_status_wall = -math.inf
+        self._last_mode = None
         self.last_step = 0
         self.last_time_ns = 0
         self.event_log: list[str] = []
@@ -146,9 +147,11 @@ class AutopilotService:
                     hook()
                 except Exception:  # a hook must never stop the control loop
                     log.exception("tick hook failed")
-            if now - self._last_status_wall >= STATUS_PERIOD_S:
+            mode = self.core.modes.mode
+            if now - self._last_status_wall >= STATUS_PERIOD_S or mode is not self._last_mode:
                 self._publish_status()
                 self._last_status_wall = now
+                self._last_mode = mode
 
     def _on_sensors(self, msg: Sensors, now: float) -> None:
         m = measurement_from_sensors(msg)
