@@ -1,7 +1,8 @@
 """``python -m hfa_bus.hil {record,replay,device}``: the HIL stubs on zenoh.
 
 - ``record --vehicle X --seconds S --out F``: record what the plant of X publishes.
-- ``replay --in F --vehicle X [--record-commands OUT] [--speed K] [--lockstep]``:
+- ``replay --in F --vehicle X [--record-commands OUT] [--speed K] [--lockstep]
+  [--wait-for ROLE]``:
   stand in for the plant of X with the recorded data; save the commands received.
 - ``device --vehicle X [--sensor-hz HZ]``: the device template with its stand-in
   hardware (``LagDevice``), until SIGINT/SIGTERM or ``--seconds``.
@@ -35,6 +36,8 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--in", dest="input", type=Path, required=True)
     rep.add_argument("--record-commands", type=Path, default=None)
     rep.add_argument("--speed", type=float, default=1.0, help="real time: wall-time scale")
+    rep.add_argument("--wait-for", metavar="ROLE", default=None,
+                     help="start once the liveliness token alive/ROLE is seen (e.g. autopilot)")
     rep.add_argument("--lockstep", action="store_true",
                      help="wait for the command answering each Sensors (ignore wall times)")
     dev = sub.add_parser("device", help="run the device template with stand-in hardware")
@@ -81,8 +84,13 @@ def _replay(args, bus, keys, records) -> int:
 
     stub = ReplayStub(bus, keys, records, speed=args.speed, lockstep=args.lockstep)
     _stop_on_signals(stub.stop)
-    print(f"replaying {len(stub.plan)} records as the plant of {keys.vehicle}", flush=True)
     try:
+        if args.wait_for is not None:
+            print(f"waiting for {keys.alive(args.wait_for)}", flush=True)
+            if not stub.wait_for_peer(args.wait_for, timeout_s=120.0):
+                print(f"{PROG} replay: {args.wait_for} did not appear in 120 s", file=sys.stderr)
+                return 1
+        print(f"replaying {len(stub.plan)} records as the plant of {keys.vehicle}", flush=True)
         result = stub.run()
     finally:
         stub.close()
@@ -129,6 +137,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "record" and not 0 < args.seconds <= 86_400:
             raise ValueError(f"--seconds must be in (0, 86400], got {args.seconds}")
         if args.command == "replay":
+            if args.wait_for is not None:
+                keys.alive(args.wait_for)
             records = load_recording(args.input)
             if not (args.speed > 0):
                 raise ValueError(f"--speed must be positive, got {args.speed}")

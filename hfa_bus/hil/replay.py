@@ -104,6 +104,26 @@ class ReplayStub:
         self._sub.close()
         self._token.close()
 
+    def wait_for_peer(self, role: str, timeout_s: float) -> bool:
+        """Block until the liveliness token ``alive/<role>`` (e.g. the autopilot) is seen.
+
+        Replaying before the consumer is on the bus would lose the first records.
+        Returns False after ``timeout_s`` (or on :meth:`stop`).
+        """
+        seen = threading.Event()
+        handle = self.bus.watch_liveliness(self.keys.alive(role),
+                                           lambda _k, alive: alive and seen.set())
+        try:
+            deadline = self.clock() + timeout_s
+            while not seen.is_set() and not self._stop.is_set():
+                left = deadline - self.clock()
+                if left <= 0:
+                    return False
+                seen.wait(min(left, 0.05))
+            return seen.is_set()
+        finally:
+            handle.close()
+
     def _on_command(self, _key: str, payload: bytes) -> None:
         rec = make_record(round((self.clock() - self._start) * 1e9), ActuatorCommand, payload)
         cmd = self.drops.decode(payload, ActuatorCommand)
