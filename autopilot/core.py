@@ -44,6 +44,7 @@ from hfa_bus import AutopilotMode, LearningPhase
 
 N_DESIGN = 6
 N_CTRL = 2
+TRIM_SETPOINT_TOL_FT_S = 0.01
 MIN_ROWS_PER_UNKNOWN = 1.8
 """Least-squares rows per unknown a window must give (228 unknowns -> 411 intervals)."""
 
@@ -93,6 +94,8 @@ class AutopilotCore:
             self.gain = GainHolder(learned_K)
         self.modes = ModeMachine(has_learned_gain=learned_K is not None)
         self.setpoint_ft_s = float(setpoint_ft_s)
+        self.trim_setpoint_ft_s = float(setpoint_ft_s)
+        """The speed K0 can hold (the trim it engaged at)."""
         self.filters = (ParameterizationFilters(N_DESIGN, N_CTRL, 1, settings.observer_pole)
                         if settings.algorithm == 2 else None)
         self.episode: Episode | None = None
@@ -119,18 +122,23 @@ class AutopilotCore:
         if not lo <= v_ft_s <= hi:
             return Outcome.refused(f"setpoint {v_ft_s:.2f} ft/s outside {lo:.2f}..{hi:.2f} ft/s")
         if self.modes.mode is AutopilotMode.LEARNING:
-            return Outcome.refused("learning in progress: the setpoint is held until it ends")
+            return Outcome.refused("learning: setpoint held until it ends")
+        if (self.modes.mode is not AutopilotMode.BASELINE and not self.modes.has_learned_gain
+                and abs(v_ft_s - self.trim_setpoint_ft_s) > TRIM_SETPOINT_TOL_FT_S):
+            # K0 has no feedback on the dihedral: off the trim speed the nonlinear VFA's
+            # dihedral grows into the unstable range and the aircraft departs (even a
+            # 0.005 ft/s^2 ramp to +2.5 ft/s departs after 300 s, measured).
+            return Outcome.refused("K0 holds trim speed only: learn first")
         self.setpoint_ft_s = float(v_ft_s)
         self._steady_since = None
         return Outcome.ok()
 
     def steady(self) -> tuple[bool, str]:
         if self._steady_since is None or self._last_t is None:
-            return False, (f"airspeed error {self.tracking_error_ft_s:.3f} ft/s, needs "
-                           f"|e| < {self.s.steady_error_ft_s} ft/s for {self.s.steady_time_s} s")
+            return False, f"|e| {abs(self.tracking_error_ft_s):.2f} ft/s"
         held = self._last_t - self._steady_since
         if held < self.s.steady_time_s:
-            return False, f"steady for {held:.2f} s of {self.s.steady_time_s} s"
+            return False, f"steady {held:.1f} of {self.s.steady_time_s:.0f} s"
         return True, ""
 
     def start_learning(self, t_s: float | None = None) -> Outcome:

@@ -69,7 +69,7 @@ class ModeMachine:
         if self.mode in (AutopilotMode.NO_PLANT, AutopilotMode.FAILSAFE):
             return Outcome.refused("no plant: learning needs live sensors")
         if self.mode is AutopilotMode.LEARNING:
-            return Outcome.refused("a learning episode is already running")
+            return Outcome.refused("learning already running")
         if not steady:
             return Outcome.refused(f"not steady: {steady_reason}" if steady_reason
                                    else "not steady")

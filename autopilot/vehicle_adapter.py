@@ -33,6 +33,11 @@ _PHASE = {BusPhase.IDLE: LearningPhase.IDLE, BusPhase.STEADY_CHECK: LearningPhas
 MAX_THRUST_LBF = 2000.0
 
 
+def _wrap(angle_rad: float) -> float:
+    """Angle in [-pi, pi) (MAVLink attitude convention)."""
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+
+
 def _run_phase(core) -> LearningPhase:
     """The phase of the learning RUN (stages included) as the endpoint expects it.
 
@@ -99,7 +104,7 @@ class AutopilotVehicle:
                     tracking_error_m_s=(core.setpoint_ft_s - x[0]) * FT_TO_M,
                     altitude_m=x[2] * FT_TO_M if math.isfinite(x[2]) else 12192.0,
                     climb_rate_m_s=xd[2] * FT_TO_M if math.isfinite(xd[2]) else 0.0,
-                    pitch_rad=x[3] if math.isfinite(x[3]) else 0.0,
+                    pitch_rad=_wrap(x[3]) if math.isfinite(x[3]) else 0.0,
                     pitch_rate_rad_s=x[4] if math.isfinite(x[4]) else 0.0,
                     alpha_rad=x[1] if math.isfinite(x[1]) else 0.0,
                     dihedral_rad=x[5] if math.isfinite(x[5]) else 0.0,

@@ -89,6 +89,23 @@ class PlantConfig:
         return round(self.sensor_period_s * 1e9)
 
 
+ENVELOPE = {  # state index: (name, low, high), imperial
+    0: ("airspeed", 20.0, 300.0),
+    1: ("alpha", -0.5, 0.5),
+    3: ("pitch", -1.2, 1.2),
+    5: ("dihedral", -0.9, 1.2),
+}
+"""Where the model stops describing flight (stall, loop, folded wing)."""
+
+
+def envelope_violation(x) -> str:
+    """Why state ``x`` is outside the flight envelope, or '' if it is inside."""
+    for i, (name, lo, hi) in ENVELOPE.items():
+        if not lo <= x[i] <= hi:
+            return f"{name} {x[i]:.3g} outside [{lo:g}, {hi:g}]"
+    return ""
+
+
 class PlantCore:
     """Simulator, measurement and command state of one plant (pure)."""
 
@@ -103,6 +120,7 @@ class PlantCore:
         self.commands_late = 0
         self.command_timeouts = 0
         self.resets_on_divergence = 0
+        self.last_departure = ""
         self.paused = False
         self.speed_factor = config.speed_factor
         self.reset(config.eta0_rad)
@@ -158,11 +176,20 @@ class PlantCore:
 
     # -- time ----------------------------------------------------------------------------
     def advance(self) -> None:
-        """One sensor period of simulation."""
+        """One sensor period of simulation.
+
+        A state that leaves the flight envelope (or becomes non-finite) is a
+        departure: the plant resets to its trim, counts it and says why, so the
+        simulation never integrates a meaningless state (a SITL "crash").
+        """
         try:
             self.sim.advance(self.config.sensor_period_s)
-        except FloatingPointError:
+            why = envelope_violation(self.sim.x)
+        except FloatingPointError as exc:
+            why = str(exc)
+        if why:
             self.resets_on_divergence += 1
+            self.last_departure = f"departed at t = {self.time_ns * 1e-9:.2f} s: {why}"
             step = self.step
             self.reset(self.eta0_rad)
             self.step = step

@@ -71,6 +71,7 @@ class PlantService:
         self._token = bus.declare_liveliness(self.keys.alive_plant)
         self._last_status_wall = -math.inf
         self._last_watchdog = None
+        self._departures = 0
 
     # -- control ----------------------------------------------------------------------
     def stop(self) -> None:
@@ -94,6 +95,11 @@ class PlantService:
     def _publish_status(self, force: bool = False) -> None:
         now = self.clock()
         core = self.core
+        if core.resets_on_divergence != self._departures:
+            self._departures = core.resets_on_divergence
+            log.warning("%s; reset to the trim at eta = %.2f deg", core.last_departure,
+                        math.degrees(core.eta0_rad))
+            force = True
         core.commands_dropped = self._commands.drops.total + core.rejected_nonfinite
         if force or now - self._last_status_wall >= STATUS_PERIOD_S or (
                 core.watchdog is not self._last_watchdog):

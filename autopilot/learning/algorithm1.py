@@ -74,7 +74,7 @@ class FactoredData:
         self.rank = int(np.sum(diag > rank_rtol * diag[0])) if diag[0] > 0 else 0
         if self.rank < c:
             return
-        r = np.triu(qr[:c])
+        r = qr[:c]  # dtrcon and dtrtrs read only the upper triangle (R)
         rcond, _ = dtrcon(r, norm="1", uplo="U")
         if rcond > 0:
             self.condition_number = float(1.0 / rcond)
@@ -117,7 +117,11 @@ def _layout(n: int, m: int):
         t_a[r, c, iu1] = c * n + iu0
         t_b[r[~diag], c, iu0[~diag]] = c * n + iu1[~diag]
     frob_w = np.where(diag, 1.0, 0.5)
-    return pt_a, pt_b, pt_w, un_idx, un_w, t_a.reshape(q, -1), t_b.reshape(q, -1), frob_w
+    pt_mat = np.zeros((q, n * n))  # ptilde(M) = pt_mat @ M.ravel()
+    pt_mat[r, pt_a] += pt_w
+    pt_mat[r, pt_b] += pt_w
+    return (pt_a, pt_b, pt_w, un_idx, un_w, t_a.reshape(q, -1), t_b.reshape(q, -1), frob_w,
+            pt_mat)
 
 
 def ptilde(M: np.ndarray) -> np.ndarray:
@@ -253,12 +257,12 @@ def solve_policy_iteration(data: IrlData, Q, R, K0, *, n_integral: int = 1, tol:
     # vec K_{i+1} = R^-1 W = k_map p_i with vec W = X_zv p / 2 (row-major vec).
     k_map = 0.5 * np.kron(R_inv, np.eye(n_z)) @ fd.X_zv
     pt_q = ptilde(Q)
-    wf = _layout(n_z, 1)[7]
+    wf, pt_mat = _layout(n_z, 1)[7:9]
     converged = False
     # The loop is lean on purpose: at Algorithm 1's size each numpy call costs about as much
     # as the arithmetic, so checks run on scalar sums and the history is built at the end.
     for it in range(1, max_iter + 1):
-        rhs = -(pt_q + ptilde(K.T @ (R @ K)))
+        rhs = -(pt_q + pt_mat @ (K.T @ (R @ K)).ravel())
         try:
             p = evaluator.solve(K, rhs) if it > 1 else evaluator.first(rhs)
         except np.linalg.LinAlgError:
@@ -285,7 +289,8 @@ def solve_policy_iteration(data: IrlData, Q, R, K0, *, n_integral: int = 1, tol:
                 converged = True
                 break
     w = fd.X_zv @ ps[-1] * 0.5
-    Ps = [unptilde(x, n_z) for x in ps]
+    lay = _layout(n_z, 1)
+    Ps = list((np.array(ps)[:, lay[3]] * lay[4]).reshape(-1, n_z, n_z))
     residual = _residual(data, ps[-1], w, K_prev, rhs, n_z)
     hist = dict(K_history=tuple(Ks), P_history=tuple(Ps), iterations=len(Ps))
     if not converged:

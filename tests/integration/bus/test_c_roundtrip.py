@@ -66,16 +66,18 @@ def _case(s: MessageSpec) -> str:
 
 def c_program() -> str:
     cases = "".join(_case(s) for s in all_specs())
+    max_fields = max(len(s.fields) for s in all_specs())  # sized from the definitions
+    max_bytes = max(s.size for s in all_specs())
     return f"""#include <stdio.h>
 #include <stdlib.h>
 #include "hfa_bus.h"
 
 int main(void)
 {{
-    static char line[8192];
+    static char line[{32 * max_fields + 4 * max_bytes}];
     while (fgets(line, sizeof line, stdin)) {{
-        uint8_t buf[2048], out[2048];
-        uint64_t v[64];
+        uint8_t buf[{max_bytes + 64}], out[{max_bytes + 64}];
+        uint64_t v[{max_fields}];
         size_t len = 0, nv = 0, i, n_out = 0;
         char op = line[0], *p = line + 2, *end;
         unsigned long type = strtoul(p, &end, 10);

@@ -67,7 +67,18 @@ def test_bad_setpoints_are_refused_and_change_nothing():
         out = core.set_setpoint(bad)
         assert not out.accepted and out.reason
     assert core.setpoint_ft_s == 68.0
+
+
+def test_k0_holds_only_the_trim_speed_until_a_learned_or_baseline_gain_flies():
+    core = AutopilotCore(ControlSettings(baseline_K=np.zeros((2, 7))))
+    out = core.set_setpoint(73.0)
+    assert not out.accepted and "learn first" in out.reason and len(out.reason) <= 50
+    assert core.setpoint_ft_s == 68.0
+    core.modes.sensors_ok()
+    assert core.request_baseline().accepted
     assert core.set_setpoint(73.0).accepted and core.setpoint_ft_s == 73.0
+    learned = AutopilotCore(ControlSettings(), learned_K=np.ones((2, 7)))
+    assert learned.set_setpoint(73.0).accepted
 
 
 def test_non_finite_measurements_hold_the_last_good_command():

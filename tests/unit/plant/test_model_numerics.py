@@ -230,3 +230,22 @@ def test_ramped_commands_make_the_sampled_data_exact_for_the_design_model():
     scale = np.abs(np.diff(z, axis=0)).max(axis=0)
     assert np.max(np.abs(z[1:] - pred) / scale) < 1e-9
     np.testing.assert_allclose(lin.u_rate[[2, 3]], v[-1], rtol=1e-9)
+
+
+def test_a_plant_that_leaves_the_flight_envelope_resets_to_trim_and_says_why():
+    from hfa_bus import ActuatorCommand
+    from plant_sim.core import PlantConfig, PlantCore
+
+    core = PlantCore(PlantConfig())
+    u = core.trim.u.copy()
+    u[3] = 1.0  # full elevator: the aircraft loops and stalls
+    cmd = ActuatorCommand(0, 0, u[0] * 4.4482216152605, *map(float, u[1:]))
+    core.apply_command(cmd)
+    for _ in range(2000):
+        core.advance()
+        if core.resets_on_divergence:
+            break
+    assert core.resets_on_divergence == 1
+    assert "departed" in core.last_departure and "outside" in core.last_departure
+    np.testing.assert_allclose(core.sim.x, core.trim.x)  # back at trim, still counting steps
+    assert core.step > 1
