@@ -8,7 +8,7 @@ wall time and checks, against :mod:`hfa_bus.messages`:
 check         passes when
 ============  ======================================================================
 sensors       at least ``min_samples`` valid ``Sensors`` arrived
-layout        no payload on the sensors or status key was rejected by the decoder
+layout        no payload on the sensors, sensor burst or status key was rejected by the decoder
               (the :class:`~hfa_bus.codec.DecodeReason` of each drop is reported)
 rate          real time: wall rate r = (n - 1) / (t_last - t_first) within
               ``rate_tolerance`` of the rate the device announces in ``PlantStatus``
@@ -50,6 +50,7 @@ from hfa_bus.messages import (
     STATE_FIELDS,
     MeasurementMode,
     PlantStatus,
+    SensorBurst,
     Sensors,
     SyncMode,
     spec,
@@ -158,6 +159,7 @@ class ConformanceMonitor:
         self._lock = threading.Lock()
         self.sensor_drops = DropCounter(keys.sensors)
         self.status_drops = DropCounter(keys.plant_status)
+        self.burst_drops = DropCounter(keys.sensor_burst)
         self._first_detail: dict[tuple[str, DecodeReason], str] = {}
         self._arrivals: list[float] = []
         self._steps: list[tuple[int, int]] = []  # (step, time_ns)
@@ -194,6 +196,11 @@ class ConformanceMonitor:
             if msg is not None:
                 self._status = msg
                 self._status_count += 1
+
+    def on_burst(self, wall_s: float, payload: bytes) -> None:
+        """A payload on the sensor burst key (optional for devices; checked for layout only)."""
+        with self._lock:
+            self._decode(payload, SensorBurst, self.burst_drops, "SensorBurst")
 
     def on_liveliness(self, wall_s: float, alive: bool) -> None:
         """The device's liveliness token appeared (``alive``) or disappeared."""
@@ -255,7 +262,9 @@ class ConformanceMonitor:
 
     def _judge_layout(self, r: Report) -> None:
         bad = False
-        for what, drops in (("Sensors", self.sensor_drops), ("PlantStatus", self.status_drops)):
+        counters = (("Sensors", self.sensor_drops), ("SensorBurst", self.burst_drops),
+                    ("PlantStatus", self.status_drops))
+        for what, drops in counters:
             counts = {k: v for k, v in drops.counts.items() if v}
             if not counts:
                 continue
@@ -270,7 +279,7 @@ class ConformanceMonitor:
                         f"(magic HFA1, key chunk @v{LAYOUT_MAJOR})")
             r.findings.append(Finding(FAIL, "layout", f"{sum(counts.values())} {what} payloads "
                                       f"rejected: {', '.join(parts)}{hint}"))
-        r.stats["layout_errors"] = self.sensor_drops.total + self.status_drops.total
+        r.stats["layout_errors"] = sum(drops.total for _, drops in counters)
         if not bad:
             r.findings.append(Finding(PASS, "layout", "no rejected payloads"))
 
@@ -379,6 +388,7 @@ def watch(bus: Bus, keys: Keys, seconds: float, limits: CheckLimits | None = Non
     handles = [
         bus.subscribe(keys.sensors, lambda _k, p: monitor.on_sensors(clock(), p)),
         bus.subscribe(keys.plant_status, lambda _k, p: monitor.on_status(clock(), p)),
+        bus.subscribe(keys.sensor_burst, lambda _k, p: monitor.on_burst(clock(), p)),
         bus.watch_liveliness(keys.alive(role), lambda _k, a: monitor.on_liveliness(clock(), a)),
     ]
     start = clock()

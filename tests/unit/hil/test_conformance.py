@@ -192,3 +192,10 @@ def test_limits_are_validated():
                 dict(expect_hz=math.nan), dict(max_gap_fraction=1.0)):
         with pytest.raises(ValueError):
             CheckLimits(**bad)
+
+
+def test_a_bad_sensor_burst_payload_is_a_layout_error_too():
+    mon = ConformanceMonitor(KEYS)
+    mon.on_burst(0.0, encode(sensors(0)))  # a Sensors message on the burst key
+    report = feed(mon, 20, 0.010)
+    assert "1 SensorBurst payloads rejected: wrong_type x1" in by_check(report)["layout"].message

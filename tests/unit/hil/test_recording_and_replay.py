@@ -149,3 +149,14 @@ def test_bad_command_payloads_are_recorded_and_counted_as_rejected():
     result = stub.run()
     assert result.commands == 1 and result.commands_dropped == 1
     assert stub.commands[0].payload == b"HFA1 nonsense"
+
+
+def test_replay_waits_for_the_consumer_token_before_publishing():
+    net, clock = MemoryNetwork(), FakeClock()
+    stub_bus, ap_bus = net.bus(), net.bus()
+    stub = ReplayStub(stub_bus, KEYS, recorded(2), clock=clock, sleep=clock.sleep)
+    token = ap_bus.declare_liveliness(KEYS.alive_autopilot)
+    assert stub.wait_for_peer("autopilot", timeout_s=1.0)
+    token.close()
+    stub.stop()  # stopped: gives up at once instead of waiting out the timeout
+    assert not stub.wait_for_peer("autopilot", timeout_s=60.0)
