@@ -255,7 +255,8 @@ def solve_policy_iteration(data: IrlData, Q, R, K0, *, n_integral: int = 1, tol:
         return _reject(checks.K0_NOT_STABILIZING, f"the data show K0 is not stabilizing ({exc})",
                        **info)
     # vec K_{i+1} = R^-1 W = k_map p_i with vec W = X_zv p / 2 (row-major vec).
-    k_map = 0.5 * np.kron(R_inv, np.eye(n_z)) @ fd.X_zv
+    k_map = 0.5 * (R_inv[:, None, :, None] * np.eye(n_z)[None, :, None, :]).reshape(
+        m * n_z, m * n_z) @ fd.X_zv  # (R^-1 kron I) X_zv / 2
     pt_q = ptilde(Q)
     wf, pt_mat = _layout(n_z, 1)[7:9]
     converged = False

@@ -13,7 +13,7 @@ Codes (``LearningResult.reason_code``):
 - ``k0_not_stabilizing``: the first policy evaluation gives a ``P_0`` that is clearly
   indefinite: by Lyapunov's theorem the data show ``A - B K0`` is not Hurwitz.
 - ``p_not_psd``: the final ``P`` has a clearly negative eigenvalue (below ``-1e-3`` times
-  the largest by default).
+  its largest diagonal entry by default).
 - ``not_converged``: the stopping rule was not met within the iteration limit, or the iterates
   grew without bound.
 """
@@ -51,14 +51,21 @@ def k0_problem(K0, n_z: int, m: int, n_integral: int) -> str | None:
 
 
 def psd_problem(P, rel_tol: float = 1e-3) -> str | None:
-    """Reason text when symmetric ``P`` has an eigenvalue below ``-rel_tol * max|eig|``."""
+    """Reason text when symmetric ``P`` has an eigenvalue below ``-rel_tol * max(diag P)``.
+
+    Tested by a Cholesky factorization of ``P + rel_tol max(diag P) I`` (it exists exactly when
+    no eigenvalue is below the threshold); the eigenvalues are computed only for the message.
+    """
     if not np.isfinite(P.sum()):
         return "P is not finite"
-    eig = np.linalg.eigvalsh(P)  # symmetric by construction; eigvalsh reads one triangle
-    scale = max(abs(eig[0]), abs(eig[-1]), 1e-300)
-    if eig[0] < -rel_tol * scale:
-        return f"P is not positive semidefinite (min eigenvalue {eig[0]:.3g}, max {eig[-1]:.3g})"
-    return None
+    shift = rel_tol * max(float(np.max(np.diagonal(P))), 1e-300)
+    try:
+        np.linalg.cholesky(P + shift * np.eye(P.shape[0]))
+        return None
+    except np.linalg.LinAlgError:
+        eig = np.linalg.eigvalsh(P)
+        return (f"P is not positive semidefinite (min eigenvalue {eig[0]:.3g}, "
+                f"max {eig[-1]:.3g})")
 
 
 def data_problem(arrays) -> str | None:
