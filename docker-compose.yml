@@ -91,7 +91,7 @@ services:
     environment:
       HFA_GCS_URL: tcp:autopilot:5760
       HFA_GCS_TIMEOUT_S: "90"
-      HFA_GCS_SETPOINT: "21.0"
+      HFA_GCS_SETPOINT: "-2"          # cruise default (off-trim speeds need a learned gain)
     depends_on:
       autopilot:
         condition: service_healthy

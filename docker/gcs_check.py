@@ -7,12 +7,14 @@ Connects to the autopilot's MAVLink TCP server, and passes (exit 0) when, within
    MAV_STATE_ACTIVE (the autopilot is flying the plant over zenoh);
 2. VFR_HUD reports a finite airspeed in (5, 100) m/s;
 3. MAV_CMD_DO_CHANGE_SPEED (p1 = 0 airspeed, p2 = setpoint, p3 = -1 no throttle
-   change) is acknowledged MAV_RESULT_ACCEPTED;
+   change) is acknowledged MAV_RESULT_ACCEPTED; the default setpoint is -2, "back to
+   the cruise default" (before learning, the autopilot accepts only the trim speed);
 4. an out-of-bounds setpoint (``HFA_GCS_BAD_SETPOINT``, 1000 m/s) is DENIED.
 
 Anything else prints one ``gcs check FAILED: ...`` line and exits 1.
 Configuration (environment): ``HFA_GCS_URL`` (pymavlink URL, default
-``tcp:autopilot:5760``), ``HFA_GCS_TIMEOUT_S`` (60), ``HFA_GCS_SETPOINT`` (21.0 m/s).
+``tcp:autopilot:5760``), ``HFA_GCS_TIMEOUT_S`` (60), ``HFA_GCS_SETPOINT`` (m/s, or -2
+for the cruise default: the default).
 """
 
 from __future__ import annotations
@@ -26,6 +28,8 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
 AUTOPILOT_COMPONENT = mavlink.MAV_COMP_ID_AUTOPILOT1
+SPEED_CRUISE = -2.0
+"""DO_CHANGE_SPEED p2 meaning "back to the cruise default"."""
 
 
 class CheckFailed(Exception):
@@ -45,11 +49,19 @@ def connect(url: str, deadline: float):
     raise CheckFailed(f"cannot connect to {url}: {last}")
 
 
+STATUSTEXTS: list[str] = []
+"""Every STATUSTEXT seen (the autopilot explains refusals there); shown on failure."""
+
+
 def wait_for(conn, deadline: float, what: str, accept):
     """The first message for which ``accept(msg)`` is true, before ``deadline``."""
     while (left := deadline - time.monotonic()) > 0:
         msg = conn.recv_match(blocking=True, timeout=min(left, 1.0))
-        if msg is not None and msg.get_type() != "BAD_DATA" and accept(msg):
+        if msg is None or msg.get_type() == "BAD_DATA":
+            continue
+        if msg.get_type() == "STATUSTEXT":
+            STATUSTEXTS.append(msg.text)
+        if accept(msg):
             return msg
     raise CheckFailed(f"timed out waiting for {what}")
 
@@ -82,14 +94,16 @@ def run(url: str, timeout_s: float, setpoint_m_s: float, bad_setpoint_m_s: float
     result = change_speed(conn, system, setpoint_m_s, deadline)
     if result != mavlink.MAV_RESULT_ACCEPTED:
         raise CheckFailed(f"DO_CHANGE_SPEED {setpoint_m_s:g} m/s answered {result}, "
-                          f"expected ACCEPTED ({mavlink.MAV_RESULT_ACCEPTED})")
+                          f"expected ACCEPTED ({mavlink.MAV_RESULT_ACCEPTED}); "
+                          f"STATUSTEXT: {STATUSTEXTS[-3:]}")
     bad = change_speed(conn, system, bad_setpoint_m_s, deadline)
     if bad != mavlink.MAV_RESULT_DENIED:
         raise CheckFailed(f"DO_CHANGE_SPEED {bad_setpoint_m_s:g} m/s answered {bad}, "
                           f"expected DENIED ({mavlink.MAV_RESULT_DENIED})")
     conn.close()
+    wanted = "cruise" if setpoint_m_s == SPEED_CRUISE else f"{setpoint_m_s:g} m/s"
     return (f"system {system} ACTIVE, airspeed {hud.airspeed:.2f} m/s, setpoint "
-            f"{setpoint_m_s:g} m/s accepted, {bad_setpoint_m_s:g} m/s denied")
+            f"{wanted} accepted, {bad_setpoint_m_s:g} m/s denied")
 
 
 def main() -> int:
@@ -97,7 +111,7 @@ def main() -> int:
     try:
         url = env("HFA_GCS_URL", "tcp:autopilot:5760")
         timeout_s = float(env("HFA_GCS_TIMEOUT_S", "60"))
-        setpoint = float(env("HFA_GCS_SETPOINT", "21.0"))
+        setpoint = float(env("HFA_GCS_SETPOINT", str(SPEED_CRUISE)))
         bad_setpoint = float(env("HFA_GCS_BAD_SETPOINT", "1000"))
     except ValueError as exc:
         print(f"gcs check: error: {exc}", file=sys.stderr)
