@@ -40,18 +40,42 @@ REPLAYED_TOPICS: tuple[type, ...] = (Sensors, SensorBurst, PlantStatus, GroundTr
 """What the stub publishes; other recorded topics (e.g. commands) are skipped."""
 
 
+def canonical_order(records: Sequence[Record], lookahead: int = 6) -> list[Record]:
+    """``records`` with each ``SensorBurst`` moved just before the ``Sensors`` of its step.
+
+    The plant publishes the burst of step k before the Sensors of step k, and a consumer
+    pairs them when the Sensors arrives; a recorder hears the two keys on different
+    threads, so about a quarter of the pairs were recorded the other way round (measured:
+    504 of 1952). Only the next ``lookahead`` records are searched.
+    """
+    out = list(records)
+    for i in range(len(out)):
+        if out[i].topic is not Sensors or (step := _step_of(out[i].payload)) is None:
+            continue
+        for j in range(i + 1, min(i + 1 + lookahead, len(out))):
+            if out[j].topic is SensorBurst and _step_of(out[j].payload) == step:
+                out.insert(i, out.pop(j))
+                break
+    return out
+
+
 def schedule(records: Sequence[Record], speed: float = 1.0) -> list[tuple[float, Record]]:
     """(due wall time in s after the start, record) for the plant-side records, in order.
 
-    Times are shifted so that the first replayed record is due at 0.
+    Records are put in :func:`canonical_order`; times are shifted so that the first
+    replayed record is due at 0, and made non-decreasing (a record moved forward is due
+    with the one it now precedes).
     """
     if not (math.isfinite(speed) and speed > 0):
         raise ValueError(f"replay speed must be positive, got {speed}")
-    chosen = [r for r in records if r.topic in REPLAYED_TOPICS]
+    chosen = canonical_order([r for r in records if r.topic in REPLAYED_TOPICS])
     if not chosen:
         return []
-    t0 = chosen[0].wall_ns
-    return [((r.wall_ns - t0) / 1e9 / speed, r) for r in chosen]
+    t0 = min(r.wall_ns for r in chosen)
+    due = [(r.wall_ns - t0) / 1e9 / speed for r in chosen]
+    for k in range(len(due) - 2, -1, -1):
+        due[k] = min(due[k], due[k + 1])
+    return list(zip(due, chosen, strict=True))
 
 
 def _step_of(payload: bytes) -> int | None:

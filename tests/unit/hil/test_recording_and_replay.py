@@ -7,7 +7,15 @@ import math
 
 import pytest
 
-from hfa_bus import ActuatorCommand, Keys, MemoryNetwork, Sensors, decode, encode
+from hfa_bus import (
+    ActuatorCommand,
+    Keys,
+    MemoryNetwork,
+    SensorBurst,
+    Sensors,
+    decode,
+    encode,
+)
 from hfa_bus.hil.recorder import Recorder
 from hfa_bus.hil.recording import (
     Record,
@@ -17,7 +25,7 @@ from hfa_bus.hil.recording import (
     write_recording,
 )
 from hfa_bus.hil.replay import ReplayStub, schedule
-from hfa_bus.messages import GroundTruth
+from hfa_bus.messages import GroundTruth, spec
 from tests.unit.hil.test_conformance import PERIOD_NS, sensors, status
 
 KEYS = Keys("vfa1")
@@ -160,3 +168,21 @@ def test_replay_waits_for_the_consumer_token_before_publishing():
     token.close()
     stub.stop()  # stopped: gives up at once instead of waiting out the timeout
     assert not stub.wait_for_peer("autopilot", timeout_s=60.0)
+
+
+def burst(step: int) -> bytes:
+    """A SensorBurst payload of ``step`` (all sub-samples zero: only the header matters)."""
+    fields = {f.name: 0 for f in spec(SensorBurst).fields}
+    fields.update(step=step, time_ns=step * PERIOD_NS)
+    return encode(SensorBurst(**fields))
+
+
+def test_a_burst_recorded_after_its_sensors_is_replayed_before_them():
+    recs = [make_record(0, Sensors, encode(sensors(0))), make_record(1000, SensorBurst, burst(0)),
+            make_record(PERIOD_NS, SensorBurst, burst(1)),
+            make_record(PERIOD_NS + 10, Sensors, encode(sensors(1)))]
+    plan = schedule(recs)
+    assert [(r.topic.__name__, decode(r.payload).step) for _, r in plan] == [
+        ("SensorBurst", 0), ("Sensors", 0), ("SensorBurst", 1), ("Sensors", 1)]
+    dues = [t for t, _ in plan]
+    assert dues == sorted(dues) and dues[0] == dues[1] == 0.0
