@@ -26,7 +26,16 @@ What a caller (the autopilot service) does
    ``iterations``, ``K_history`` / ``P_history``, ``rank`` / ``n_unknowns``,
    ``condition_number``, ``residual``.
 5. ``holder.offer(result)`` changes the gain only when accepted; then
-   ``controller.set_gain(holder.K)``.
+   ``controller.set_gain(holder.K)``. Reason codes (:mod:`.checks`): ``k0_not_admissible``
+   (e.g. K0 = 0), ``non_finite``, ``not_enough_data``, ``rank_deficient`` (e.g. the same
+   excitation on both inputs: rank 35 of 42), ``k0_not_stabilizing`` (the data say so),
+   ``p_not_psd``, ``not_converged``.
+
+Costs of a solve on this machine (``bench/bench_learning.py``): Algorithm 1 (N = 200) about
+1.3 ms, Algorithm 2 (N = 400, 228 unknowns) about 13 ms; run them off the control path.
+Algorithm 2's initial gain ``K_bar0`` must stabilize too: a previously learned ``K_bar``, an
+integral-only gain on the ``e`` entry (model-free, but its slow loop gives poorly conditioned
+data), or ``K0 @ M_bar`` from a model.
 
 Model-based pieces (baseline mode, tests, displays): :func:`augment`, :func:`lqr_pi`,
 :func:`kleinman`, :func:`closed_loop_cost`, :func:`relative_cost_gap`,
@@ -64,6 +73,7 @@ from .presets import (
     LearningSettings,
     default_weights,
 )
+from .reference import naive_policy_iteration
 from .results import GainHolder, LearningResult
 
 __all__ = [
@@ -73,6 +83,7 @@ __all__ = [
     "accumulate", "augment", "closed_loop_cost", "dc_gain", "default_weights",
     "filter_realization", "integral_only_gain", "is_stabilizing", "kleinman",
     "learn_output_feedback", "learn_state_feedback", "lqr_pi", "measured_cost", "model_cost",
+    "naive_policy_iteration",
     "paper_eq38", "parameterization_matrices", "relative_cost_gap", "solve_policy_iteration",
     "sum_of_sines",
 ]

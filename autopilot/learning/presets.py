@@ -29,6 +29,7 @@ Cost weights are not recoverable from our copy of the paper (Table 2 is missing)
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -115,7 +116,14 @@ PAPER_ALGORITHM2 = LearningSettings(
     excitation_kind="paper_eq38", excitation_rms=float("nan"), realization="companion",
     filters_start_steady=False, initial_gain="zero")
 
-PRESETS = {s.name: s for s in (ALGORITHM1, ALGORITHM2, PAPER_ALGORITHM1, PAPER_ALGORITHM2)}
+# A plant stepped by a 1 kHz command stream with a straight ramp per step (plant_sim's
+# command_ramp_s): the actuator rate is piecewise constant, so z' jumps at every sample and the
+# quadrature drops to second order; a lower band keeps (omega h)^2 small. Log v at each sample
+# as the mean of the actuator rates of the steps before and after it.
+SITL_ALGORITHM1 = dataclasses.replace(ALGORITHM1, name="sitl_algorithm1", band_rad_s=(0.2, 20.0))
+
+PRESETS = {s.name: s for s in (ALGORITHM1, ALGORITHM2, SITL_ALGORITHM1, PAPER_ALGORITHM1,
+                               PAPER_ALGORITHM2)}
 
 
 def default_weights(n_z: int = 7, m: int = 2) -> tuple[np.ndarray, np.ndarray]:

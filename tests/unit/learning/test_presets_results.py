@@ -23,7 +23,8 @@ Q, R = default_weights()
 
 
 def test_presets_are_named_and_describe_their_windows():
-    assert set(PRESETS) == {"algorithm1", "algorithm2", "paper_algorithm1", "paper_algorithm2"}
+    assert set(PRESETS) == {"algorithm1", "algorithm2", "sitl_algorithm1", "paper_algorithm1",
+                            "paper_algorithm2"}
     assert ALGORITHM1.n_intervals == 200 and ALGORITHM1.window_s == pytest.approx(10.4)
     assert ALGORITHM2.n_intervals == 400 and ALGORITHM2.episode_s == pytest.approx(28.3)
     assert PAPER_ALGORITHM1.interval_s == pytest.approx(0.01)
