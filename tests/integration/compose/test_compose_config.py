@@ -50,6 +50,9 @@ def test_router_config_parses_with_zenoh_and_listens_where_the_services_connect(
     assert json.loads(conf.get_json("mode")) == "router"
     assert json.loads(conf.get_json("scouting/multicast/enabled")) is False
     assert json.loads(conf.get_json("transport/link/tx/lease")) == 1000
+    rest_port = json.loads(conf.get_json("plugins/rest/http_port"))
+    probe = " ".join(config["services"]["zenoh-router"]["healthcheck"]["test"])
+    assert f"http://127.0.0.1:{rest_port}/@/*/router" in probe  # the healthcheck's REST probe
     listen = json.loads(conf.get_json("listen/endpoints"))
     ports = {ep.rsplit(":", 1)[1] for ep in listen}
     for name in ("plant", "autopilot"):
