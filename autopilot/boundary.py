@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -16,6 +17,7 @@ from hfa_bus import ActuatorCommand, SensorBurst, Sensors, SensorValid
 from hfa_bus.messages import (
     ACTUATOR_FIELDS,
     ACTUATOR_RATE_FIELDS,
+    BURST_MAX_SAMPLES,
     STATE_DERIVATIVE_FIELDS,
     STATE_FIELDS,
     burst_field,
@@ -62,14 +64,17 @@ class Measurement:
     def x_p_dot(self) -> np.ndarray:
         return self.x_dot[list(DESIGN_STATE_IDX)]
 
-    def is_usable(self) -> bool:
+    @cached_property
+    def usable(self) -> bool:
         """Airspeed and actuators finite (and the full state when it claims to be full)."""
-        core = [self.x[0], self.x_dot[0], *self.u, *self.u_rate]
-        if not all(math.isfinite(v) for v in core):
+        if not (math.isfinite(self.x[0]) and math.isfinite(self.x_dot[0])
+                and np.isfinite(self.u).all() and np.isfinite(self.u_rate).all()):
             return False
-        if self.full_state:
-            return bool(np.all(np.isfinite(self.x)) and np.all(np.isfinite(self.x_dot)))
-        return True
+        return not self.full_state or bool(np.isfinite(self.x).all()
+                                           and np.isfinite(self.x_dot).all())
+
+    def is_usable(self) -> bool:
+        return self.usable
 
 
 def measurement_from_sensors(msg: Sensors) -> Measurement:
@@ -119,20 +124,24 @@ class Burst:
     airspeed_ft_s: np.ndarray
     x_dot: np.ndarray
 
-    def samples_for(self, m: Measurement) -> list[tuple[float, np.ndarray]] | None:
-        """[(V_j, x_dot_j)] for the step of ``m``, or None if they do not belong to it."""
-        n = len(self.airspeed_ft_s)
-        if self.step != m.step or n == 0 or not np.all(np.isfinite(self.airspeed_ft_s)):
-            return None
-        if m.full_state and not np.all(np.isfinite(self.x_dot)):
-            return None
-        return [(float(self.airspeed_ft_s[j]), self.x_dot[j]) for j in range(n)]
+    def matches(self, m: Measurement) -> bool:
+        """The sub-samples belong to ``m``'s step and are usable for its mode."""
+        if self.step != m.step or len(self.airspeed_ft_s) == 0:
+            return False
+        if not np.isfinite(self.airspeed_ft_s).all():
+            return False
+        return not m.full_state or bool(np.isfinite(self.x_dot).all())
+
+
+_BURST_NAMES = tuple(burst_field(j, f) for j in range(BURST_MAX_SAMPLES)
+                     for f in ("airspeed_m_s", *STATE_DERIVATIVE_FIELDS))
+_BURST_WIDTH = 1 + len(STATE_DERIVATIVE_FIELDS)
 
 
 def burst_from_message(msg: SensorBurst) -> Burst:
-    """Convert a ``SensorBurst`` (SI) to a ``Burst`` (imperial)."""
-    n = int(msg.n_samples)
-    v = np.array([getattr(msg, burst_field(j, "airspeed_m_s")) for j in range(n)]) * M_TO_FT
-    xd = np.array([[getattr(msg, burst_field(j, f)) for f in STATE_DERIVATIVE_FIELDS]
-                   for j in range(n)]).reshape(n, 7) * _STATE_FROM_SI
-    return Burst(msg.step, msg.sample_period_ns * 1e-9, v, xd)
+    """Convert a ``SensorBurst`` (SI) to a ``Burst`` (imperial); runs every control step."""
+    n = min(int(msg.n_samples), BURST_MAX_SAMPLES)
+    flat = np.array([getattr(msg, name) for name in _BURST_NAMES[:n * _BURST_WIDTH]],
+                    dtype=float).reshape(n, _BURST_WIDTH)
+    return Burst(msg.step, msg.sample_period_ns * 1e-9, flat[:, 0] * M_TO_FT,
+                 flat[:, 1:] * _STATE_FROM_SI)

@@ -368,21 +368,21 @@ class AutopilotCore:
         linearly between the measured positions at the two ends).
         """
         idx = list(DESIGN_INPUT_IDX)
-        subs = burst.samples_for(m) if burst is not None else None
+        ok = burst is not None and burst.matches(m)
         v_cmd = self.setpoint_ft_s
-        rows = []
         if self.filters is None:
-            if subs is not None:
-                for V_j, xd_j in subs:
-                    rows.append(np.concatenate([xd_j[list(DESIGN_STATE_IDX)], [V_j - v_cmd]]))
+            if ok:
+                rows = np.column_stack([burst.x_dot[:, list(DESIGN_STATE_IDX)],
+                                        burst.airspeed_ft_s - v_cmd])
             else:
-                rows.append(np.concatenate([m.x_p_dot, [e]]))
+                rows = [np.concatenate([m.x_p_dot, [e]])]
         else:
+            rows = []
             u_end = m.u[idx]
             u_start = self._prev[3] if self._prev is not None else u_end
-            if subs is not None:
-                n = len(subs)
-                for j, (V_j, _) in enumerate(subs):
+            if ok:
+                n = len(burst.airspeed_ft_s)
+                for j, V_j in enumerate(burst.airspeed_ft_s):
                     self.filters.step(u_start + (u_end - u_start) * (j + 1) / n, [V_j],
                                       burst.h_sub_s)
                     rows.append(self.filters.z_bar(V_j - v_cmd))

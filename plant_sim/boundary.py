@@ -8,8 +8,6 @@ converts units.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from hfa_bus import (
@@ -21,12 +19,7 @@ from hfa_bus import (
     SensorBurst,
     Sensors,
 )
-from hfa_bus.messages import (
-    ACTUATOR_FIELDS,
-    BURST_MAX_SAMPLES,
-    STATE_DERIVATIVE_FIELDS,
-    burst_field,
-)
+from hfa_bus.messages import ACTUATOR_FIELDS, BURST_MAX_SAMPLES, STATE_DERIVATIVE_FIELDS
 from hfa_bus.units import FT_TO_M, LBF_TO_N
 
 STATE_TO_SI = np.array([FT_TO_M, 1.0, FT_TO_M, 1.0, 1.0, 1.0, 1.0])
@@ -71,20 +64,14 @@ def burst_message(step: int, time_ns: int, mode: MeasurementMode, substeps: np.n
     """A ``SensorBurst`` from the physics sub-steps (rows [x (7), x_dot (7)], imperial).
 
     Output-only mode keeps the airspeed and sends NaN derivatives; unused slots are NaN.
+    Built positionally (the field order is ``BURST_SIGNALS`` per slot): this runs every
+    sensor period.
     """
     n = min(len(substeps), BURST_MAX_SAMPLES)
-    values: dict[str, float] = {}
-    for j in range(BURST_MAX_SAMPLES):
-        if j < n:
-            row = substeps[len(substeps) - n + j]
-            values[burst_field(j, "airspeed_m_s")] = float(row[0] * FT_TO_M)
-            xd = row[7:] * STATE_TO_SI
-            if mode is MeasurementMode.OUTPUT_ONLY:
-                xd = np.full(7, np.nan)
-        else:
-            values[burst_field(j, "airspeed_m_s")] = math.nan
-            xd = np.full(7, np.nan)
-        for name, v in zip(STATE_DERIVATIVE_FIELDS, xd, strict=True):
-            values[burst_field(j, name)] = float(v)
-    return SensorBurst(step=step, time_ns=time_ns, n_samples=n,
-                       sample_period_ns=sample_period_ns, **values)
+    slots = np.full((BURST_MAX_SAMPLES, 1 + len(STATE_DERIVATIVE_FIELDS)), np.nan)
+    if n:
+        rows = substeps[len(substeps) - n:]
+        slots[:n, 0] = rows[:, 0] * FT_TO_M
+        if mode is not MeasurementMode.OUTPUT_ONLY:
+            slots[:n, 1:] = rows[:, 7:] * STATE_TO_SI
+    return SensorBurst(step, time_ns, n, sample_period_ns, *slots.ravel().tolist())
