@@ -18,6 +18,7 @@ run: $(STAMP)
 	$(PY) -m autopilot sitl
 
 test: $(STAMP)
+	bash scripts/install-test-deps.sh
 	$(PY) -m pytest -q
 
 test-unit: $(STAMP)
