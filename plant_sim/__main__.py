@@ -11,6 +11,12 @@ not converge exits 3 with its residual.
 
 from __future__ import annotations
 
+import os
+
+# One BLAS thread before numpy loads: the solves are small, and OpenBLAS's default
+# threading on this 2-core machine made them 10-30x slower (36 ms vs 1.3 ms measured).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import argparse
 import json
 import math
