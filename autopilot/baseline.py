@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from autopilot.learning.algorithm2 import ParameterizationFilters, parameterization_matrices
+from autopilot.core import FILTER_REALIZATION
 from autopilot.learning.augmented import augment, lqr_pi
 
 PACKAGED_MODEL = "design_model_eta5.json"
@@ -57,6 +58,6 @@ def baseline_gain(model: DesignModelData, q_diag, r_diag, algorithm: int = 1,
     K, _ = lqr_pi(system, np.diag(q_diag), np.diag(r_diag))
     if algorithm == 1:
         return K
-    filters = ParameterizationFilters(6, 2, 1, observer_pole)
+    filters = ParameterizationFilters(6, 2, 1, observer_pole, FILTER_REALIZATION)
     par = parameterization_matrices(model.A, model.B, model.C, filters.Af, filters.b)
     return K @ par.M_bar

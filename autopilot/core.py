@@ -45,6 +45,8 @@ from hfa_bus import AutopilotMode, LearningPhase
 N_DESIGN = 6
 N_CTRL = 2
 TRIM_SETPOINT_TOL_FT_S = 0.01
+FILTER_REALIZATION = "scaled_companion"
+"""Algorithm 2's filter form: about 1e4x better conditioned data than a chain of lags."""
 MIN_ROWS_PER_UNKNOWN = 1.8
 """Least-squares rows per unknown a window must give (228 unknowns -> 411 intervals)."""
 
@@ -96,7 +98,8 @@ class AutopilotCore:
         self.setpoint_ft_s = float(setpoint_ft_s)
         self.trim_setpoint_ft_s = float(setpoint_ft_s)
         """The speed K0 can hold (the trim it engaged at)."""
-        self.filters = (ParameterizationFilters(N_DESIGN, N_CTRL, 1, settings.observer_pole)
+        self.filters = (ParameterizationFilters(N_DESIGN, N_CTRL, 1, settings.observer_pole,
+                                                FILTER_REALIZATION)
                         if settings.algorithm == 2 else None)
         self.episode: Episode | None = None
         self.last_result: LearningResult | None = None
@@ -331,7 +334,12 @@ class AutopilotCore:
             self._engaged = True
             self._prev = None
             if self.filters is not None:
-                self.filters.reset(m.u[idx], [m.x[0]])
+                # Filter DEVIATIONS from the values at engagement: the parameterization
+                # x_p = M_u zeta_u + M_y zeta_y (Lemma 2) holds for deviations from the
+                # trim, so filters at rest on absolute values start with a large error that
+                # decays only like (5t)^5 e^(-5t) (irl-notes section 3).
+                self._filter_origin = (m.u[idx].copy(), float(m.x[0]))
+                self.filters.reset(np.zeros(N_CTRL), [0.0])
         h = self._h()
         e = m.x[0] - self.setpoint_ft_s
         self.tracking_error_ft_s = e
@@ -378,19 +386,21 @@ class AutopilotCore:
                 rows = [np.concatenate([m.x_p_dot, [e]])]
         else:
             rows = []
-            u_end = m.u[idx]
-            u_start = self._prev[3] if self._prev is not None else u_end
+            u0, y0 = self._filter_origin
+            u_end = m.u[idx] - u0
+            u_start = self._prev[3] - u0 if self._prev is not None else u_end
             if ok:
                 n = len(burst.airspeed_ft_s)
                 for j, V_j in enumerate(burst.airspeed_ft_s):
-                    self.filters.step(u_start + (u_end - u_start) * (j + 1) / n, [V_j],
+                    self.filters.step(u_start + (u_end - u_start) * (j + 1) / n, [V_j - y0],
                                       burst.h_sub_s)
                     rows.append(self.filters.z_bar(V_j - v_cmd))
             else:
-                self.filters.step(u_end, [m.x[0]], self._h())
+                self.filters.step(u_end, [m.x[0] - y0], self._h())
                 rows.append(self.filters.z_bar(e))
         start = self._prev[1] if self._prev is not None else rows[0]
         return np.vstack([start, *rows])
 
     _dt: float | None = None
     _prev: tuple | None = None
+    _filter_origin: tuple = (np.zeros(N_CTRL), 0.0)
