@@ -11,15 +11,19 @@ prints one line and exits 2.
 from __future__ import annotations
 
 import os
+import sys
 
 # One BLAS thread before numpy loads: the solves are small, and OpenBLAS's default
 # threading on this 2-core machine made them 10-30x slower (36 ms vs 1.3 ms measured).
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# Hand the GIL over every 0.5 ms (default 5 ms): the bus callbacks run on zenoh's threads and
+# the service loop waits on them; zenoh-notes measured 5 ms callback delays behind a busy
+# thread at the default, under 1 ms with this.
+sys.setswitchinterval(0.0005)
 
 import argparse
 import logging
 import signal
-import sys
 
 
 class _Parser(argparse.ArgumentParser):

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from autopilot.learning.algorithm2 import ParameterizationFilters, parameterization_matrices
 from autopilot.core import FILTER_REALIZATION
+from autopilot.learning.algorithm2 import ParameterizationFilters, parameterization_matrices
 from autopilot.learning.augmented import augment, lqr_pi
 
 PACKAGED_MODEL = "design_model_eta5.json"

@@ -177,6 +177,7 @@ def tcp_round_trip_ms(n: int = 1000) -> float:
 
 
 def run() -> list[BenchRow]:
+    sys.setswitchinterval(0.0005)  # as the service entry points do (the plant runs here)
     rtf_mem = lockstep_rtf_memory()
     rtf_z = lockstep_rtf_zenoh()
     p50, p99, n = realtime_latency_ms()

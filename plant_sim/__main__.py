@@ -12,15 +12,19 @@ not converge exits 3 with its residual.
 from __future__ import annotations
 
 import os
+import sys
 
 # One BLAS thread before numpy loads: the solves are small, and OpenBLAS's default
 # threading on this 2-core machine made them 10-30x slower (36 ms vs 1.3 ms measured).
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# Hand the GIL over every 0.5 ms (default 5 ms): the bus callbacks run on zenoh's threads and
+# the service loop waits on them; zenoh-notes measured 5 ms callback delays behind a busy
+# thread at the default, under 1 ms with this.
+sys.setswitchinterval(0.0005)
 
 import argparse
 import json
 import math
-import sys
 
 import numpy as np
 
@@ -168,6 +172,9 @@ def main(argv: list[str] | None = None) -> int:
     except TrimError as exc:
         print(f"python -m plant_sim {args.command}: error: {exc}", file=sys.stderr)
         return 3
+    except BrokenPipeError:  # e.g. piped into `head`: not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ from ..mavlink.mavproxy_session import MavproxySession
 from ..services.harness import REPO, Process, free_tcp_port, wait_for
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(480)]
-INSTANCE = 94
+INSTANCE = 104  # no port shared with any other test instance (N+1, N+10, N+-40 rules)
 GCS_PORT = 14550 + INSTANCE
 GCS2_PORT = 14551 + INSTANCE
 API_PORT = 14540 + INSTANCE

@@ -107,7 +107,7 @@ def test_restarted_autopilot_flies_the_same_learned_gain(tmp_path):
 
 
 def test_malformed_payloads_are_dropped_and_counted_and_nothing_crashes(tmp_path):
-    svc = Services(tmp_path, tmp_path / "state", 90, plant_args=("--sync", "realtime"))
+    svc = Services(tmp_path, tmp_path / "state", 100, plant_args=("--sync", "realtime"))
     obs = bus = None
     try:
         svc.start_plant()
@@ -138,11 +138,11 @@ def test_malformed_payloads_are_dropped_and_counted_and_nothing_crashes(tmp_path
 
 
 def test_learning_is_refused_with_a_reason_without_plant_and_while_not_steady(tmp_path):
-    svc = Services(tmp_path, tmp_path / "state", 92, plant_args=("--sync", "realtime"))
+    svc = Services(tmp_path, tmp_path / "state", 102, plant_args=("--sync", "realtime"))
     gcs = obs = None
     try:
         svc.start_autopilot()  # no plant yet
-        gcs = Gcs(92)
+        gcs = Gcs(102)
         ack = gcs.command(mavutil.mavlink.MAV_CMD_USER_1, timeout_s=5)
         assert ack.result != mavutil.mavlink.MAV_RESULT_ACCEPTED
         _wait_text(gcs, "no plant", 3.0)
