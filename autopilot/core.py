@@ -39,7 +39,8 @@ from autopilot.boundary import DESIGN_INPUT_IDX, DESIGN_STATE_IDX, Burst, Measur
 from autopilot.episode import Episode, EpisodeSettings
 from autopilot.learning.algorithm2 import ParameterizationFilters, measured_cost
 from autopilot.learning.results import GainHolder, LearningResult
-from autopilot.modes import ModeMachine, Outcome
+from autopilot.modes import ModeMachine
+from autopilot.outcome import Outcome
 from hfa_bus import AutopilotMode, LearningPhase
 
 N_DESIGN = 6
@@ -120,18 +121,18 @@ class AutopilotCore:
     # -- requests (from MAVLink or tests) -----------------------------------------------
     def set_setpoint(self, v_ft_s: float) -> Outcome:
         if not math.isfinite(v_ft_s):
-            return Outcome.refused("setpoint is not a finite number")
+            return Outcome.denied("setpoint is not a finite number")
         lo, hi = self.s.airspeed_min_ft_s, self.s.airspeed_max_ft_s
         if not lo <= v_ft_s <= hi:
-            return Outcome.refused(f"setpoint {v_ft_s:.2f} ft/s outside {lo:.2f}..{hi:.2f} ft/s")
+            return Outcome.denied(f"setpoint {v_ft_s:.2f} ft/s outside {lo:.2f}..{hi:.2f} ft/s")
         if self.modes.mode is AutopilotMode.LEARNING:
-            return Outcome.refused("learning: setpoint held until it ends")
+            return Outcome.denied("learning: setpoint held until it ends")
         if (self.modes.mode is not AutopilotMode.BASELINE and not self.modes.has_learned_gain
                 and abs(v_ft_s - self.trim_setpoint_ft_s) > TRIM_SETPOINT_TOL_FT_S):
             # K0 has no feedback on the dihedral: off the trim speed the nonlinear VFA's
             # dihedral grows into the unstable range and the aircraft departs (even a
             # 0.005 ft/s^2 ramp to +2.5 ft/s departs after 300 s, measured).
-            return Outcome.refused("K0 holds trim speed only: learn first")
+            return Outcome.denied("K0 holds trim speed only: learn first")
         self.setpoint_ft_s = float(v_ft_s)
         self._steady_since = None
         return Outcome.ok()
@@ -149,7 +150,7 @@ class AutopilotCore:
         episodes each from the gain the previous one learned (repeated learning, see
         the module docstring). The run is one request: one progress, one final result."""
         if self.manual:
-            return Outcome.refused("MANUAL: switch to GUIDED before learning")
+            return Outcome.denied("MANUAL: switch to GUIDED before learning")
         ok, why = self.steady()
         outcome = self.modes.request_learning(ok, why)
         if outcome.accepted:
@@ -200,7 +201,7 @@ class AutopilotCore:
 
     def stop_learning(self) -> Outcome:
         if self.episode is None or self.modes.mode is not AutopilotMode.LEARNING:
-            return Outcome.refused("no learning episode is running")
+            return Outcome.denied("no learning episode is running")
         self._next_stage_t = None
         if self.episode.phase in (LearningPhase.EXCITATION, LearningPhase.SOLVING):
             self.episode.abort("stopped by request")
@@ -212,7 +213,7 @@ class AutopilotCore:
 
     def request_baseline(self) -> Outcome:
         if self.s.baseline_K is None:
-            return Outcome.refused("no model: the baseline LQR-PI needs a design model")
+            return Outcome.denied("no model: the baseline LQR-PI needs a design model")
         return self.modes.request_baseline()
 
     def request_hold(self) -> Outcome:
@@ -224,7 +225,7 @@ class AutopilotCore:
 
     def request_manual(self) -> Outcome:
         if self.modes.mode is AutopilotMode.LEARNING:
-            return Outcome.refused("learning in progress: stop it first")
+            return Outcome.denied("learning in progress: stop it first")
         self.manual = True
         return Outcome.ok()
 
@@ -232,9 +233,9 @@ class AutopilotCore:
         """New settings (from parameters) for the next episode; refused while learning
         or if they change the algorithm's gain size while a learned gain is in use."""
         if self.modes.mode is AutopilotMode.LEARNING:
-            return Outcome.refused("learning in progress: settings apply after it")
+            return Outcome.denied("learning in progress: settings apply after it")
         if settings.n_z() != self.s.n_z():
-            return Outcome.refused("changing the algorithm needs a restart")
+            return Outcome.denied("changing the algorithm needs a restart")
         if not self.modes.has_learned_gain:
             K0 = np.zeros_like(self.K0)
             K0[:, -1] = settings.k0_integral

@@ -12,28 +12,11 @@ and change nothing.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
+from autopilot.outcome import Outcome
 from hfa_bus import AutopilotMode
 
 FLYING = frozenset({AutopilotMode.HOLD, AutopilotMode.HOLD_LEARNED, AutopilotMode.BASELINE,
                     AutopilotMode.LEARNING})
-
-
-@dataclass(frozen=True)
-class Outcome:
-    """Result of a request: accepted, or refused with a one-line reason."""
-
-    accepted: bool
-    reason: str = ""
-
-    @classmethod
-    def ok(cls) -> Outcome:
-        return cls(True)
-
-    @classmethod
-    def refused(cls, reason: str) -> Outcome:
-        return cls(False, reason)
 
 
 class ModeMachine:
@@ -67,11 +50,11 @@ class ModeMachine:
     # -- requests ---------------------------------------------------------------------
     def request_learning(self, steady: bool, steady_reason: str = "") -> Outcome:
         if self.mode in (AutopilotMode.NO_PLANT, AutopilotMode.FAILSAFE):
-            return Outcome.refused("no plant: learning needs live sensors")
+            return Outcome.denied("no plant: learning needs live sensors")
         if self.mode is AutopilotMode.LEARNING:
-            return Outcome.refused("learning already running")
+            return Outcome.denied("learning already running")
         if not steady:
-            return Outcome.refused(f"not steady: {steady_reason}" if steady_reason
+            return Outcome.denied(f"not steady: {steady_reason}" if steady_reason
                                    else "not steady")
         self._before_learning = self.mode
         self._set(AutopilotMode.LEARNING)
@@ -88,16 +71,16 @@ class ModeMachine:
 
     def request_baseline(self) -> Outcome:
         if self.mode in (AutopilotMode.NO_PLANT, AutopilotMode.FAILSAFE):
-            return Outcome.refused("no plant")
+            return Outcome.denied("no plant")
         if self.mode is AutopilotMode.LEARNING:
-            return Outcome.refused("learning in progress: stop it first")
+            return Outcome.denied("learning in progress: stop it first")
         self._set(AutopilotMode.BASELINE)
         return Outcome.ok()
 
     def request_hold(self) -> Outcome:
         if self.mode in (AutopilotMode.NO_PLANT, AutopilotMode.FAILSAFE):
-            return Outcome.refused("no plant")
+            return Outcome.denied("no plant")
         if self.mode is AutopilotMode.LEARNING:
-            return Outcome.refused("learning in progress: stop it first")
+            return Outcome.denied("learning in progress: stop it first")
         self._set(self._hold_mode())
         return Outcome.ok()

@@ -23,7 +23,7 @@ import numpy as np
 from autopilot.boundary import burst_from_message, command_message, measurement_from_sensors
 from autopilot.core import AutopilotCore
 from autopilot.learning.algorithm1 import solve_policy_iteration
-from autopilot.modes import Outcome
+from autopilot.outcome import Outcome
 from autopilot.state_store import StateStore
 from hfa_bus import (
     AutopilotStatus,
@@ -38,7 +38,23 @@ from hfa_bus import (
 
 log = logging.getLogger("autopilot.service")
 GAIN_RECORD = "learned_gain"
+EPISODE_RECORD = "last_episode"
 STATUS_PERIOD_S = 0.5
+
+
+def jsonable(obj):
+    """``obj`` with numpy arrays as lists and non-finite floats as None (strict JSON)."""
+    if isinstance(obj, dict):
+        return {k: jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
 
 
 def load_learned_gain(store: StateStore, algorithm: int, n_z: int) -> np.ndarray | None:
@@ -106,7 +122,7 @@ class AutopilotService:
     def start_learning(self) -> Outcome:
         with self.lock:
             if not self._plant_alive and self.clock() - self._last_sensor_wall > 1.0:
-                return Outcome.refused("no plant: learning needs live sensors")
+                return Outcome.denied("no plant: learning needs live sensors")
             return self.core.start_learning()
 
     # -- loop ---------------------------------------------------------------------------
@@ -188,7 +204,9 @@ class AutopilotService:
                 self.core.modes.learning_finished(applied=False)
                 self._emit(f"learning rejected: solver error: {exc}")
                 return
+            data = self.core.episode.data() if self.core.episode is not None else None
             applied = self.core.finish_learning(result)
+            self._persist_episode(result, data, applied)
             if applied:
                 self._persist(result)
 
@@ -202,9 +220,37 @@ class AutopilotService:
             "saved_wall_time": time.time(),
         }
         try:
-            self.store.save(GAIN_RECORD, record)
+            self.store.save(GAIN_RECORD, jsonable(record))
         except Exception as exc:
             self._emit(f"learned gain NOT persisted: {exc}")
+
+    def _persist_episode(self, result, data, applied: bool) -> None:
+        """The last episode's data and diagnostics (accepted or not), for reports and
+        post-mortems: the IRL data rows, the P_i / K_i history and the verdict."""
+        def arr(a):
+            return None if a is None else np.asarray(a).tolist()
+
+        core = self.core
+        record = {
+            "algorithm": core.s.algorithm, "episode": core.episodes, "applied": applied,
+            "accepted": result.accepted, "reason": result.reason,
+            "reason_code": result.reason_code, "iterations": result.iterations,
+            "rank": result.rank, "n_unknowns": result.n_unknowns,
+            "condition_number": result.condition_number, "residual": result.residual,
+            "K": arr(result.K), "P": arr(result.P),
+            "K_history": [arr(k) for k in result.K_history],
+            "P_history": [arr(p) for p in result.P_history],
+            "excitation_rms": core.s.excitation_rms, "band_rad_s": list(core.s.band_rad_s),
+            "window_s": core.s.window_s, "interval_s": core.s.interval_s,
+            "data": None if data is None else {
+                "delta_zz": arr(data.delta_zz), "I_zz_distinct": arr(data.I_zz_distinct),
+                "I_zv": arr(data.I_zv), "n_dropped": data.n_dropped},
+            "saved_wall_time": time.time(),
+        }
+        try:
+            self.store.save(EPISODE_RECORD, jsonable(record))
+        except Exception as exc:
+            self._emit(f"learning data NOT persisted: {exc}")
 
     def _drain_events(self) -> None:
         with self.lock:

@@ -20,7 +20,6 @@ from autopilot.mavlink.vehicle import (
     Outcome,
     VehicleSnapshot,
 )
-from autopilot.modes import Outcome as CoreOutcome
 from autopilot.parameters import N_AUG_STATES, N_INPUTS, ParameterStore, gain_name
 from autopilot.service import AutopilotService
 from hfa_bus import AutopilotMode
@@ -54,10 +53,6 @@ def _run_phase(core) -> LearningPhase:
     if core.run_applied:
         return LearningPhase.APPLIED
     return _PHASE[ep.phase] if ep.phase is not BusPhase.EXCITATION else LearningPhase.REJECTED
-
-
-def _outcome(o: CoreOutcome) -> Outcome:
-    return Outcome.ok() if o.accepted else Outcome.denied(o.reason)
 
 
 class AutopilotVehicle:
@@ -120,18 +115,18 @@ class AutopilotVehicle:
         except (TypeError, ValueError):
             return Outcome.denied("setpoint is not a number")
         with self.service.lock:
-            return _outcome(self.service.core.set_setpoint(v * M_TO_FT))
+            return self.service.core.set_setpoint(v * M_TO_FT)
 
     def set_mode(self, mode: Mode) -> Outcome:
         with self.service.lock:
             core = self.service.core
             if mode is Mode.MANUAL:
-                return _outcome(core.request_manual())
+                return core.request_manual()
             if mode is Mode.GUIDED:
                 if core.modes.mode is AutopilotMode.LEARNING:
                     return Outcome.denied("learning in progress: stop it first")
                 if core.manual or core.modes.mode is AutopilotMode.BASELINE:
-                    return _outcome(core.request_hold())
+                    return core.request_hold()
                 return Outcome.ok()
             if mode is Mode.AUTOTUNE:
                 if core.modes.mode is AutopilotMode.LEARNING:
@@ -143,11 +138,11 @@ class AutopilotVehicle:
         with self.service.lock:
             if self.service.core.modes.mode is AutopilotMode.LEARNING:
                 return Outcome.busy("a learning episode is already running")
-        return _outcome(self.service.start_learning())
+        return self.service.start_learning()
 
     def stop_learning(self) -> Outcome:
         with self.service.lock:
-            return _outcome(self.service.core.stop_learning())
+            return self.service.core.stop_learning()
 
     # -- parameters mirror --------------------------------------------------------------
     def publish_learning_parameters(self) -> None:

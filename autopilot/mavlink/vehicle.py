@@ -20,6 +20,7 @@ import threading
 from dataclasses import dataclass, replace
 from typing import Protocol, runtime_checkable
 
+from autopilot.outcome import Outcome, Result  # noqa: F401 - part of this module's API
 from autopilot.parameters import (
     N_AUG_STATES,
     N_INPUTS,
@@ -56,36 +57,6 @@ class LearningPhase(enum.Enum):
     @property
     def status(self) -> LearningStatus:
         return LearningStatus[self.name]
-
-
-class Result(enum.Enum):
-    ACCEPTED = "accepted"
-    DENIED = "denied"
-    TEMPORARILY_REJECTED = "temporarily-rejected"
-
-
-@dataclass(frozen=True)
-class Outcome:
-    """Result of a VehicleControl request, with a human-readable reason (<= 50 bytes is best)."""
-
-    result: Result
-    reason: str = ""
-
-    @property
-    def accepted(self) -> bool:
-        return self.result is Result.ACCEPTED
-
-    @classmethod
-    def ok(cls, reason: str = "") -> Outcome:
-        return cls(Result.ACCEPTED, reason)
-
-    @classmethod
-    def denied(cls, reason: str) -> Outcome:
-        return cls(Result.DENIED, reason)
-
-    @classmethod
-    def busy(cls, reason: str) -> Outcome:
-        return cls(Result.TEMPORARILY_REJECTED, reason)
 
 
 @dataclass(frozen=True)

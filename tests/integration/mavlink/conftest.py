@@ -126,3 +126,39 @@ def run_mavsdk_client(port: int, speed_m_s: float = 25.0, hold_s: float = 4.0,
             return json.loads(line[len("RESULT "):])
     raise AssertionError(f"MAVSDK client failed rc={proc.returncode}\n{proc.stdout[-3000:]}\n"
                          f"{proc.stderr[-3000:]}")
+
+
+@contextmanager
+def run_sitl(instance: int, state_dir: Path, duration_s: float = 200.0):
+    """The whole emulator (``python -m autopilot sitl``) with the ``Demo`` interface.
+
+    The plant runs in its own process under it; SIGINT stops both (bounded by a kill).
+    """
+    import socket as _socket
+
+    with _socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        zenoh_port = s.getsockname()[1]
+    log = state_dir / f"sitl-{instance}.log"
+    out = open(log, "w")  # noqa: SIM115 - closed below
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "autopilot", "sitl", "--instance", str(instance),
+         "--zenoh-port", str(zenoh_port), "--state-dir", str(state_dir / "sitl-state")],
+        cwd=REPO, stdout=out, stderr=subprocess.STDOUT, text=True, env=env)
+    try:
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline and "tcp   listening" not in log.read_text():
+            if proc.poll() is not None:
+                raise RuntimeError(f"emulator did not start: {log.read_text()[-2000:]}")
+            time.sleep(0.2)
+        yield Demo(proc, instance, state_dir, log)
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(2)  # SIGINT, as Ctrl-C on `make run`
+            try:
+                proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=10)
+        out.close()

@@ -1,5 +1,9 @@
 """10,000 random and mutated MAVLink frames on each link (gcs, api, gcs2 over UDP, and TCP):
-the endpoint keeps heartbeating throughout and answers on every link afterwards."""
+the endpoint keeps heartbeating throughout and answers on every link afterwards.
+
+Run twice: against the endpoint on its fake vehicle (the demo) and against the whole
+emulator (``python -m autopilot sitl``: the real autopilot on a real-time plant), where the
+random valid frames also reach the real command, mode and parameter handlers."""
 
 import socket
 import threading
@@ -9,10 +13,11 @@ import pytest
 from pymavlink import mavutil
 
 from . import fuzz_frames
-from .conftest import connect_pymavlink, run_demo, wait_heartbeat_from, wait_msg
+from .conftest import connect_pymavlink, run_demo, run_sitl, wait_heartbeat_from, wait_msg
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(240)]
 INSTANCE = 54
+SITL_INSTANCE = 106  # shares no port with the other test instances
 N_FRAMES = 10_000
 BURST = 100
 
@@ -24,8 +29,11 @@ def _heartbeat_watch(m, stop, times):
             times.append(time.monotonic())
 
 
-def test_fuzzed_links_keep_heartbeating_and_answering(tmp_path):
-    with run_demo(INSTANCE, tmp_path) as demo:
+@pytest.mark.parametrize("target", ["demo", "emulator"])
+def test_fuzzed_links_keep_heartbeating_and_answering(tmp_path, target):
+    runner = (run_demo(INSTANCE, tmp_path) if target == "demo"
+              else run_sitl(SITL_INSTANCE, tmp_path))
+    with runner as demo:
         host = "127.0.0.1"
         clients = {name: connect_pymavlink(f"udpin:{host}:{demo.udp(name).peer_port}")
                    for name in ("gcs", "api", "gcs2")}
@@ -57,7 +65,7 @@ def test_fuzzed_links_keep_heartbeating_and_answering(tmp_path):
                     time.sleep(0.002)
             t_end = time.monotonic()
             time.sleep(1.5)
-            assert demo.proc.poll() is None, "the demo process died"
+            assert demo.proc.poll() is None, f"the {target} process died"
             in_window = [t for t in hb_times if t_start <= t <= t_end + 1.5]
             assert len(in_window) >= int(t_end - t_start), (len(in_window), t_end - t_start)
             gaps = [b - a for a, b in zip(in_window, in_window[1:], strict=False)]

@@ -10,6 +10,7 @@ errors (integral of |e|) are within 10 % of each other.
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -66,6 +67,9 @@ def test_learning_run_then_step_tracks_like_the_baseline(tmp_path):
         ack = gcs.command(mavutil.mavlink.MAV_CMD_USER_1, timeout_s=240)
         assert ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED, svc.autopilot.log()[-2000:]
         assert gcs.get_param("IRL_K_VALID") == 1
+        episode = json.loads((svc.state_dir / "last_episode.json").read_text())
+        assert episode["applied"] and len(episode["data"]["delta_zz"]) >= 200
+        assert len(episode["K_history"]) == episode["iterations"] + 1  # K_0 .. K_i
         K = np.array([[gcs.get_param(gain_name(i, j)) for j in range(7)] for i in range(2)])
 
         dm = design_model(math.radians(5.0))

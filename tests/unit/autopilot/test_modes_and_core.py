@@ -112,3 +112,16 @@ def test_baseline_needs_a_model_and_a_rejection_keeps_the_gain():
     assert not core.finish_learning(bad)
     np.testing.assert_array_equal(core.gain.K, K_before)
     assert core.modes.mode is AutopilotMode.HOLD
+
+
+def test_episode_records_are_strict_json_even_for_a_rejected_result(tmp_path):
+    import json
+
+    from autopilot.service import jsonable
+    from autopilot.state_store import StateStore
+
+    record = jsonable({"residual": float("nan"), "cond": float("inf"),
+                       "K": np.array([[1.0, np.nan]]), "n": np.int64(3)})
+    assert record == {"residual": None, "cond": None, "K": [[1.0, None]], "n": 3}
+    StateStore(tmp_path).save("last_episode", record)
+    assert json.loads((tmp_path / "last_episode.json").read_text())["K"] == [[1.0, None]]
