@@ -65,7 +65,9 @@ def build_autopilot(bus: Bus, vehicle: str, state_dir: str | Path, *,
     reverting: list[bool] = []  # non-empty while a refused CTRL_BASELINE is put back
 
     def on_param_change(name: str, value) -> None:
-        if name.startswith(("IRL_K", "IRL_STATUS", "IRL_ITERS", "IRL_ERR", "TEL_")):
+        # Read-only parameters are the autopilot's own outputs (learned gain, status);
+        # telemetry rates belong to the MAVLink endpoint. Neither changes the control law.
+        if params.definition(name).read_only or name.startswith("TEL_"):
             return
         if name == "CTRL_BASELINE":
             if reverting:

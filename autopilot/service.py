@@ -57,6 +57,13 @@ def jsonable(obj):
     return obj
 
 
+def _timed_solve(data, Q, R, K0):
+    """The learning solve (worker thread) and its wall time in seconds."""
+    t0 = time.perf_counter()
+    result = solve_policy_iteration(data, Q, R, K0)
+    return result, time.perf_counter() - t0
+
+
 def load_learned_gain(store: StateStore, algorithm: int, n_z: int) -> np.ndarray | None:
     """The persisted learned gain for this algorithm and size, or None."""
     rec = store.load(GAIN_RECORD)
@@ -104,6 +111,7 @@ class AutopilotService:
         self.tick_hooks: list[Callable[[], None]] = []
         """Called from the loop thread once per iteration (outside the lock)."""
         self.last_measurement = None
+        self.last_solve_s = float("nan")
         self.started_wall = clock()
 
     # -- liveliness ---------------------------------------------------------------------
@@ -191,13 +199,13 @@ class AutopilotService:
                 job = self.core.pending_solve()
                 if job is not None:
                     data, Q, R, K0 = job
-                    self._future = self._pool.submit(solve_policy_iteration, data, Q, R, K0)
+                    self._future = self._pool.submit(_timed_solve, data, Q, R, K0)
                 return
             if not self._future.done():
                 return
             fut, self._future = self._future, None
             try:
-                result = fut.result()
+                result, self.last_solve_s = fut.result()
             except Exception as exc:  # the solver must not take the autopilot down
                 log.exception("learning solver failed")
                 self.core.episode.abort(f"solver error: {exc}")
@@ -240,6 +248,8 @@ class AutopilotService:
             "K": arr(result.K), "P": arr(result.P),
             "K_history": [arr(k) for k in result.K_history],
             "P_history": [arr(p) for p in result.P_history],
+            "solve_s": self.last_solve_s, "seed": core.episode.settings.seed
+            if core.episode is not None else None,
             "excitation_rms": core.s.excitation_rms, "band_rad_s": list(core.s.band_rad_s),
             "window_s": core.s.window_s, "interval_s": core.s.interval_s,
             "data": None if data is None else {

@@ -20,10 +20,10 @@ import pytest
 from pymavlink import mavutil
 
 from autopilot.parameters import PARAMETERS
+from bench.system import REPO, Process, free_tcp_port, wait_for
 
 from ..mavlink.conftest import run_mavsdk_client
 from ..mavlink.mavproxy_session import MavproxySession
-from ..services.harness import REPO, Process, free_tcp_port, wait_for
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(480)]
 INSTANCE = 104  # no port shared with any other test instance (N+1, N+10, N+-40 rules)

@@ -19,11 +19,10 @@ from pymavlink import mavutil
 
 from autopilot.learning.augmented import augment, lqr_pi, relative_cost_gap
 from autopilot.parameters import gain_name
+from bench.system import Gcs, Observer, Services, wait_for
 from hfa_bus import AutopilotMode
 from hfa_bus.units import FT_TO_M
 from plant_sim.linearize import design_model
-
-from .harness import Gcs, Observer, Services, wait_for
 
 pytestmark = pytest.mark.integration
 INSTANCE = 80

@@ -125,3 +125,17 @@ def test_episode_records_are_strict_json_even_for_a_rejected_result(tmp_path):
     assert record == {"residual": None, "cond": None, "K": [[1.0, None]], "n": 3}
     StateStore(tmp_path).save("last_episode", record)
     assert json.loads((tmp_path / "last_episode.json").read_text())["K"] == [[1.0, None]]
+
+
+def test_initial_gain_parameters_reach_the_core_and_learned_gain_outputs_do_not(tmp_path):
+    from autopilot.app import build_autopilot
+    from hfa_bus import MemoryNetwork
+
+    app = build_autopilot(MemoryNetwork().bus(), "vfa1", tmp_path)
+    core = app.service.core
+    assert app.params.set("IRL_K0_I0", 0.004).ok
+    np.testing.assert_allclose(core.gain.K[0, -1], 0.004, rtol=1e-6)
+    before = core.gain.K
+    assert app.params.set_internal("IRL_K0_0", 5.0).ok  # a learned-gain output
+    np.testing.assert_array_equal(core.gain.K, before)
+    app.close()

@@ -1,5 +1,7 @@
 """Run the plant and the autopilot as real processes on loopback, and watch them.
 
+Shared by the integration tests and the reproduction report (``bench/report.py``).
+
 - ``Services``: starts ``python -m plant_sim run`` (zenoh listener on a free
   port) and ``python -m autopilot run`` (connecting to it, MAVLink on a given
   instance), logs to files, stops both by PID.
@@ -34,7 +36,7 @@ from hfa_bus import (
 )
 from hfa_bus.units import M_TO_FT
 
-REPO = Path(__file__).resolve().parents[3]
+REPO = Path(__file__).resolve().parents[1]
 
 
 def free_tcp_port() -> int:
@@ -95,6 +97,7 @@ class Observer:
         self.bus = ZenohBus.open(ZenohConfig(connect=tuple(endpoints)))
         keys = Keys(vehicle)
         self.truth: list[tuple[float, float]] = []  # (sim time s, V ft/s)
+        self.rows: list[GroundTruth] = []  # every GroundTruth message (SI), for plots
         self.status: AutopilotStatus | None = None
         self.plant: PlantStatus | None = None
         self._lock = threading.Lock()
@@ -110,7 +113,9 @@ class Observer:
         with self._lock:
             if self.truth and m.time_ns * 1e-9 < self.truth[-1][0]:
                 self.truth.clear()  # the plant restarted or reset
+                self.rows.clear()
             self.truth.append((m.time_ns * 1e-9, m.airspeed_m_s * M_TO_FT))
+            self.rows.append(m)
 
     def sim_time(self) -> float:
         with self._lock:
