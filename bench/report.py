@@ -236,13 +236,22 @@ def run(out: Path = OUT) -> Path:
                       f"| baseline LQR-PI | {settle_b:.2f} s | {iae_b:.4f} |", ""]
 
             # -- Fig. 17: repeated episodes with different excitation seeds ------------
-            solve_ms, gaps = [], []
+            solve_ms, gaps, outcomes = [], [], {}
             for _ in range(N_REPEATS):
+                obs.wait_sim_time(obs.sim_time() + 2.0, 60)  # settle, as a user would
+                before = (svc.state_dir / "last_episode.json").stat().st_mtime_ns
                 r = _learn(gcs, svc.state_dir)
+                fresh = (svc.state_dir / "last_episode.json").stat().st_mtime_ns != before
+                key = ("refused to start" if not fresh else
+                       "accepted" if r["accepted"] else f"rejected: {r['reason_code']}")
+                outcomes[key] = outcomes.get(key, 0) + 1
+                if not fresh:
+                    continue
                 if r["solve_s"] is not None:
                     solve_ms.append(1e3 * r["solve_s"])
                 if r["accepted"] and r["K"] is not None:
                     gaps.append(relative_cost_gap(system, np.array(r["K"]), Q, R))
+            print("repeated episodes:", outcomes)
             fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), layout="constrained")
             axes[0].plot(solve_ms, "o")
             axes[0].set_title(f"Fig. 17: solve time per episode ({N_REPEATS} seeds)")
@@ -257,7 +266,9 @@ def run(out: Path = OUT) -> Path:
             plt.close(fig)
             lines += ["## Repeated episodes (Fig. 17)", "", "![repeats](fig17_repeats.png)", "",
                       f"{len(gaps)} of {N_REPEATS} episodes accepted (each from the gain "
-                      f"then in use); solve time median {np.median(solve_ms):.2f} ms, max "
+                      f"then in use; outcomes: "
+                      + ", ".join(f"{k} x{v}" for k, v in sorted(outcomes.items()))
+                      + f"); solve time median {np.median(solve_ms):.2f} ms, max "
                       f"{np.max(solve_ms):.2f} ms (the paper reports 38.5 ms in MATLAB); cost "
                       f"gap median {np.median(gaps):.2e}, worst {np.max(gaps):.2e}.", ""]
         finally:
