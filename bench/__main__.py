@@ -6,6 +6,12 @@ runs only the named modules (e.g. ``plant``).
 
 from __future__ import annotations
 
+import os
+
+# As the service entry points do: one BLAS thread (threaded OpenBLAS made the small
+# learning solves 4-30x slower on this machine), set before anything imports numpy.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import importlib
 import pkgutil
 import sys
