@@ -30,6 +30,7 @@ about 3e-8). Measured offline in this module's tests and the report.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -80,6 +81,31 @@ class ControlSettings:
 
     def n_z(self) -> int:
         return 7 if self.algorithm == 1 else N_CTRL * N_DESIGN + N_DESIGN + 1
+
+
+NOT_BETTER_TOL = 1e-3
+"""Relative tolerance of the value check in ``worse_than_in_use``."""
+
+
+def worse_than_in_use(result: LearningResult) -> LearningResult:
+    """Reject an accepted result whose own data say it is worse than the gain in use.
+
+    Policy iteration (Kleinman; seed paper Lemma 1) makes the value matrices decrease,
+    P* <= P_(i+1) <= P_i, and P_0 is the data's evaluation of the gain in use. A final
+    trace(P) above trace(P_0) (beyond a small tolerance) means the data do not support the
+    monotone improvement the algorithm guarantees, so the new gain is not applied. This is
+    model-free. Seen with repeated episodes from an already near-optimal gain: accepted
+    gains with cost gaps up to 4.4 before this check.
+    """
+    if not result.accepted or len(result.P_history) < 2:
+        return result
+    first = float(np.trace(result.P_history[0]))
+    last = float(np.trace(result.P_history[-1]))
+    if math.isfinite(first) and math.isfinite(last) and last <= first * (1.0 + NOT_BETTER_TOL):
+        return result
+    return dataclasses.replace(
+        result, accepted=False, reason_code="not_better",
+        reason=f"data say the new gain is no better (trace P {last:.4g} vs {first:.4g})")
 
 
 class AutopilotCore:
@@ -269,6 +295,7 @@ class AutopilotCore:
             # stopped, aborted or failsafe while solving: the result is discarded
             self.events.append("learning result discarded: the episode had ended")
             return False
+        result = worse_than_in_use(result)
         ep.finish(result)
         self.last_result = result
         applied = self.gain.offer(result)

@@ -214,9 +214,10 @@ class AutopilotService:
                 return
             data = self.core.episode.data() if self.core.episode is not None else None
             applied = self.core.finish_learning(result)
-            self._persist_episode(result, data, applied)
+            verdict = self.core.last_result or result  # after the core's own checks
+            self._persist_episode(verdict, data, applied)
             if applied:
-                self._persist(result)
+                self._persist(verdict)
 
     def _persist(self, result) -> None:
         core = self.core

@@ -36,7 +36,7 @@ from plant_sim.sweep import parse_eta_range_deg, sweep
 
 OUT = Path(__file__).resolve().parents[1] / "reports"
 INSTANCE = 108  # MAVLink instance of the report run (ports apart from the tests')
-N_REPEATS = 20
+N_REPEATS = 50  # the paper's Fig. 17 uses 50 runs
 STEP_FT_S = 5.0
 
 
@@ -78,6 +78,14 @@ def _num(value, spec: str) -> str:
     return "n/a" if value is None else format(value, spec)
 
 
+def _spread(values, spec: str, unit: str) -> str:
+    """'median X, worst Y' of ``values`` (or a note that there were none)."""
+    if not values:
+        return "n/a (no episode in this set)"
+    return (f"median {format(float(np.median(values)), spec)}{unit}, worst "
+            f"{format(float(np.max(values)), spec)}{unit}")
+
+
 def _metrics(t, v, target):
     e = v - target
     outside = np.nonzero(np.abs(e) > 0.1)[0]
@@ -85,7 +93,36 @@ def _metrics(t, v, target):
     return settle, float(np.trapezoid(np.abs(e), t))
 
 
-def run(out: Path = OUT) -> Path:
+def linear_plant_learning(tmp: Path) -> tuple[float, float, dict]:
+    """One learning run on the LINEAR plant (plant_sim's linearization) through the same
+    services: (gain error to K_lqr, cost gap, episode record)."""
+    dm = design_model(math.radians(5.0))
+    system = augment(dm.A, dm.B, dm.C)
+    Q, R = np.eye(7), 10.0 * np.eye(2)
+    K_lqr, _ = lqr_pi(system, Q, R)
+    svc = Services(tmp, tmp / "state-linear", INSTANCE,
+                   plant_args=("--sync", "lockstep", "--model", "linear"))
+    obs = gcs = None
+    try:
+        svc.start_plant()
+        svc.start_autopilot()
+        obs = Observer(svc.endpoints)
+        gcs = Gcs(INSTANCE)
+        wait_for(lambda: obs.status is not None and obs.status.mode == AutopilotMode.HOLD,
+                 60, "HOLD")
+        obs.wait_sim_time(3.0, 60)
+        rec = _learn(gcs, svc.state_dir)
+        K = _gain(gcs)
+    finally:
+        for c in (gcs, obs):
+            if c is not None:
+                c.close()
+        svc.stop()
+    return (float(np.linalg.norm(K - K_lqr) / np.linalg.norm(K_lqr)),
+            relative_cost_gap(system, K, Q, R), rec)
+
+
+def run(out: Path = OUT, n_repeats: int = N_REPEATS) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     plt = _plt()
     lines = ["# HFA SITL: reproduction of the seed paper", "",
@@ -236,46 +273,59 @@ def run(out: Path = OUT) -> Path:
                       f"| baseline LQR-PI | {settle_b:.2f} s | {iae_b:.4f} |", ""]
 
             # -- Fig. 17: repeated episodes with different excitation seeds ------------
+            h_repeats_ft = obs.rows[-1].altitude_m * M_TO_FT
             solve_ms, gaps, outcomes = [], [], {}
-            for _ in range(N_REPEATS):
+            for _ in range(n_repeats):
                 obs.wait_sim_time(obs.sim_time() + 2.0, 60)  # settle, as a user would
                 before = (svc.state_dir / "last_episode.json").stat().st_mtime_ns
                 r = _learn(gcs, svc.state_dir)
                 fresh = (svc.state_dir / "last_episode.json").stat().st_mtime_ns != before
                 key = ("refused to start" if not fresh else
-                       "accepted" if r["accepted"] else f"rejected: {r['reason_code']}")
+                       "applied" if r["applied"] else f"rejected: {r['reason_code']}")
                 outcomes[key] = outcomes.get(key, 0) + 1
                 if not fresh:
                     continue
                 if r["solve_s"] is not None:
                     solve_ms.append(1e3 * r["solve_s"])
-                if r["accepted"] and r["K"] is not None:
-                    gaps.append(relative_cost_gap(system, np.array(r["K"]), Q, R))
+                # the gain flying after the episode (applied or kept), judged on the model
+                gaps.append(relative_cost_gap(system, _gain(gcs), Q, R))
             print("repeated episodes:", outcomes)
+            h_end_ft = obs.rows[-1].altitude_m * M_TO_FT
             fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), layout="constrained")
             axes[0].plot(solve_ms, "o")
-            axes[0].set_title(f"Fig. 17: solve time per episode ({N_REPEATS} seeds)")
+            axes[0].set_title(f"Fig. 17: solve time per episode ({n_repeats} seeds)")
             axes[0].set_ylabel("ms")
             axes[0].set_xlabel("episode")
             axes[1].semilogy(gaps, "o")
-            axes[1].set_title("closed-loop cost gap of each accepted episode")
+            axes[1].set_title("cost gap of the gain in use after each episode")
             axes[1].set_xlabel("episode")
             for ax in axes:
                 ax.grid(True, which="both")
             fig.savefig(out / "fig17_repeats.png", dpi=110)
             plt.close(fig)
             lines += ["## Repeated episodes (Fig. 17)", "", "![repeats](fig17_repeats.png)", "",
-                      f"{len(gaps)} of {N_REPEATS} episodes accepted (each from the gain "
-                      f"then in use; outcomes: "
+                      f"{outcomes.get('applied', 0)} of {n_repeats} episodes applied (each "
+                      f"from the gain then in use; outcomes: "
                       + ", ".join(f"{k} x{v}" for k, v in sorted(outcomes.items()))
-                      + f"); solve time median {np.median(solve_ms):.2f} ms, max "
-                      f"{np.max(solve_ms):.2f} ms (the paper reports 38.5 ms in MATLAB); cost "
-                      f"gap median {np.median(gaps):.2e}, worst {np.max(gaps):.2e}.", ""]
+                      + f"); solve time {_spread(solve_ms, '.2f', ' ms')} (the paper reports "
+                      f"38.5 ms in MATLAB); cost gap of the gain in use after each episode "
+                      f"{_spread(gaps, '.2e', '')}, judged against the LQR-PI of the 40,000 ft "
+                      f"design point (altitude {h_repeats_ft:,.0f} ft at the start of these "
+                      f"episodes, {h_end_ft:,.0f} ft at the end). Repeated refinement from an "
+                      "already near-optimal gain is not reliable yet: use one learning run "
+                      "(an episode from K0 and one refinement).", ""]
         finally:
             for c in (gcs, obs):
                 if c is not None:
                     c.close()
             svc.stop()
+        err_lin, gap_lin, rec_lin = linear_plant_learning(tmp)
+    lines += ["## The same learning run on the linear plant", "",
+              "plant_sim's linearization as the plant (`--model linear`), same services, "
+              f"protocol and gains: {rec_lin['iterations']} iterations, "
+              f"||K - K_lqr|| / ||K_lqr|| = {err_lin:.2e}, cost gap {gap_lin:.2e} (with "
+              "refinement). On the nonlinear plant the first episode gave "
+              f"{err1:.2e}: the difference is the plant's nonlinearity.", ""]
 
     # -- Appendix B: the gains ---------------------------------------------------------
     def fmt(K):
@@ -304,6 +354,6 @@ def run(out: Path = OUT) -> Path:
 
 if __name__ == "__main__":
     t0 = time.monotonic()
-    path = run()
+    path = run(n_repeats=int(sys.argv[1]) if len(sys.argv) > 1 else N_REPEATS)
     print(f"report written to {path} in {time.monotonic() - t0:.0f} s")
     sys.exit(0)

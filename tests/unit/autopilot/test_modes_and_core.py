@@ -139,3 +139,25 @@ def test_initial_gain_parameters_reach_the_core_and_learned_gain_outputs_do_not(
     assert app.params.set_internal("IRL_K0_0", 5.0).ok  # a learned-gain output
     np.testing.assert_array_equal(core.gain.K, before)
     app.close()
+
+
+def test_a_result_whose_data_say_it_is_worse_than_the_gain_in_use_is_not_applied():
+    from autopilot.core import worse_than_in_use
+    from autopilot.learning.results import LearningResult
+
+    def result(p_traces):
+        Ps = tuple(np.eye(7) * t / 7 for t in p_traces)
+        return LearningResult(accepted=True, reason=None, reason_code="", K=np.ones((2, 7)),
+                              P=Ps[-1], iterations=len(Ps), converged=True, P_history=Ps)
+
+    assert worse_than_in_use(result([10.0, 8.0, 7.5])).accepted  # monotone: applied
+    bad = worse_than_in_use(result([10.0, 9.0, 12.0]))
+    assert not bad.accepted and bad.reason_code == "not_better" and "no better" in bad.reason
+    core = AutopilotCore(ControlSettings())
+    core.modes.sensors_ok()
+    core._steady_since, core._last_t = 0.0, 5.0
+    assert core.start_learning().accepted
+    core.episode.phase = core.episode.phase.SOLVING
+    K_before = core.gain.K
+    assert not core.finish_learning(result([10.0, 9.0, 12.0]))
+    np.testing.assert_array_equal(core.gain.K, K_before)

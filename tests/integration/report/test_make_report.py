@@ -1,0 +1,26 @@
+"""``make report`` runs end to end (with fewer repeated episodes) and writes every figure and
+the numbers it promises; the figures themselves are checked by eye (issue 7)."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from bench.report import run
+
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(600)]
+
+
+def test_report_writes_its_figures_and_computed_numbers(tmp_path):
+    readme = run(tmp_path, n_repeats=2)
+    text = readme.read_text()
+    for png in re.findall(r"\]\((fig[\w]+\.png)\)", text):
+        data = (tmp_path / png).read_bytes()
+        assert data[:4] == b"\x89PNG" and len(data) > 20_000, png
+    assert len(re.findall(r"\]\((fig[\w]+\.png)\)", text)) == 5
+    assert "first unstable dihedral is 11.2" in text
+    assert "K0 = 0 is not admissible" in text
+    single_gap = r"cost gap (?:on the linearization )?([0-9.]+e[+-]?[0-9]+)"
+    gaps = [float(g) for g in re.findall(single_gap, text)]
+    assert gaps and max(gaps) < 1e-3  # every learned gain in the report meets the bar
