@@ -27,7 +27,7 @@ from pymavlink import mavutil
 
 from autopilot.learning.augmented import augment, lqr_pi, relative_cost_gap
 from autopilot.parameters import gain_name
-from bench.system import Gcs, Observer, Services, wait_for
+from bench.system import Gcs, Observer, flying_system, wait_for
 from hfa_bus import AutopilotMode
 from hfa_bus.units import FT_TO_M, M_TO_FT
 from plant_sim.linearize import design_model
@@ -100,24 +100,10 @@ def linear_plant_learning(tmp: Path) -> tuple[float, float, dict]:
     system = augment(dm.A, dm.B, dm.C)
     Q, R = np.eye(7), 10.0 * np.eye(2)
     K_lqr, _ = lqr_pi(system, Q, R)
-    svc = Services(tmp, tmp / "state-linear", INSTANCE,
-                   plant_args=("--sync", "lockstep", "--model", "linear"))
-    obs = gcs = None
-    try:
-        svc.start_plant()
-        svc.start_autopilot()
-        obs = Observer(svc.endpoints)
-        gcs = Gcs(INSTANCE)
-        wait_for(lambda: obs.status is not None and obs.status.mode == AutopilotMode.HOLD,
-                 60, "HOLD")
-        obs.wait_sim_time(3.0, 60)
+    with flying_system(tmp, tmp / "state-linear", INSTANCE,
+                       plant_args=("--sync", "lockstep", "--model", "linear")) as (svc, _, gcs):
         rec = _learn(gcs, svc.state_dir)
         K = _gain(gcs)
-    finally:
-        for c in (gcs, obs):
-            if c is not None:
-                c.close()
-        svc.stop()
     return (float(np.linalg.norm(K - K_lqr) / np.linalg.norm(K_lqr)),
             relative_cost_gap(system, K, Q, R), rec)
 
@@ -148,17 +134,8 @@ def run(out: Path = OUT, n_repeats: int = N_REPEATS) -> Path:
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        svc = Services(tmp, tmp / "state", INSTANCE, plant_args=("--sync", "lockstep"))
-        obs = gcs = None
-        try:
-            svc.start_plant()
-            svc.start_autopilot()
-            obs = Observer(svc.endpoints)
-            gcs = Gcs(INSTANCE)
-            wait_for(lambda: obs.status is not None and obs.status.mode == AutopilotMode.HOLD,
-                     60, "HOLD")
-            obs.wait_sim_time(3.0, 60)
-
+        with flying_system(tmp, tmp / "state", INSTANCE,
+                           plant_args=("--sync", "lockstep")) as (svc, obs, gcs):
             # -- the paper's K0 = 0 (Remark 11) through the real autopilot --------------
             k0 = (gcs.get_param("IRL_K0_I0"), gcs.get_param("IRL_K0_I1"))
             gcs.set_param("IRL_K0_I0", 0.0)
@@ -314,11 +291,6 @@ def run(out: Path = OUT, n_repeats: int = N_REPEATS) -> Path:
                       f"episodes, {h_end_ft:,.0f} ft at the end). Repeated refinement from an "
                       "already near-optimal gain is not reliable yet: use one learning run "
                       "(an episode from K0 and one refinement).", ""]
-        finally:
-            for c in (gcs, obs):
-                if c is not None:
-                    c.close()
-            svc.stop()
         err_lin, gap_lin, rec_lin = linear_plant_learning(tmp)
     lines += ["## The same learning run on the linear plant", "",
               "plant_sim's linearization as the plant (`--model linear`), same services, "

@@ -21,11 +21,13 @@ import subprocess
 import sys
 import threading
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 from pymavlink import mavutil
 
 from hfa_bus import (
+    AutopilotMode,
     AutopilotStatus,
     GroundTruth,
     Keys,
@@ -216,3 +218,29 @@ class Services:
         for p in (self.autopilot, self.plant):
             if p is not None:
                 p.stop()
+
+
+@contextmanager
+def flying_system(log_dir: Path, state_dir: Path, instance: int, *,
+                  plant_args: tuple[str, ...] = (), autopilot_args: tuple[str, ...] = (),
+                  settle_sim_s: float = 3.0):
+    """Plant + autopilot running, an ``Observer`` and a ``Gcs`` attached, the autopilot in
+    HOLD and ``settle_sim_s`` of simulated flight behind: yields ``(services, observer,
+    gcs)`` and stops everything (by PID) afterwards."""
+    svc = Services(log_dir, state_dir, instance, plant_args=plant_args,
+                   autopilot_args=autopilot_args)
+    obs = gcs = None
+    try:
+        svc.start_plant()
+        svc.start_autopilot()
+        obs = Observer(svc.endpoints)
+        gcs = Gcs(instance)
+        wait_for(lambda: obs.status is not None and obs.status.mode == AutopilotMode.HOLD,
+                 60, "the autopilot in HOLD")
+        obs.wait_sim_time(settle_sim_s, 60)
+        yield svc, obs, gcs
+    finally:
+        for c in (gcs, obs):
+            if c is not None:
+                c.close()
+        svc.stop()

@@ -19,7 +19,7 @@ from pymavlink import mavutil
 
 from autopilot.learning.augmented import augment, lqr_pi, relative_cost_gap
 from autopilot.parameters import gain_name
-from bench.system import Gcs, Observer, Services, wait_for
+from bench.system import Gcs, Observer, flying_system, wait_for
 from hfa_bus import AutopilotMode
 from hfa_bus.units import FT_TO_M
 from plant_sim.linearize import design_model
@@ -52,17 +52,8 @@ def _fly_step(gcs: Gcs, obs: Observer, from_ft_s: float, to_ft_s: float):
 
 
 def test_learning_run_then_step_tracks_like_the_baseline(tmp_path):
-    svc = Services(tmp_path, tmp_path / "state", INSTANCE, plant_args=("--sync", "lockstep"))
-    obs = gcs = None
-    try:
-        svc.start_plant()
-        svc.start_autopilot()
-        obs = Observer(svc.endpoints)
-        gcs = Gcs(INSTANCE)
-        wait_for(lambda: obs.status is not None and obs.status.mode == AutopilotMode.HOLD,
-                 30, "autopilot in HOLD")
-        obs.wait_sim_time(3.0, timeout_s=60)
-
+    with flying_system(tmp_path, tmp_path / "state", INSTANCE,
+                       plant_args=("--sync", "lockstep")) as (svc, obs, gcs):
         ack = gcs.command(mavutil.mavlink.MAV_CMD_USER_1, timeout_s=240)
         assert ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED, svc.autopilot.log()[-2000:]
         assert gcs.get_param("IRL_K_VALID") == 1
@@ -91,8 +82,3 @@ def test_learning_run_then_step_tracks_like_the_baseline(tmp_path):
         print(f"baseline gain: settles in {settle_b:.2f} s, IAE {iae_b:.4f} ft, tail {tail_b:.4f}")
         assert settle_b < WINDOW_S - 10.0 and tail_b <= BAND_FT_S
         assert abs(iae_l - iae_b) <= 0.10 * iae_b
-    finally:
-        for c in (gcs, obs):
-            if c is not None:
-                c.close()
-        svc.stop()
