@@ -6,6 +6,7 @@ owns no thread itself (the caller runs ``service.run()`` and stops it).
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,11 +51,9 @@ def build_autopilot(bus: Bus, vehicle: str, state_dir: str | Path, *,
             raise ValueError(f"algorithm {algorithm}: {result.reason}")
     values = params.values()
     model = load_design_model(model_path)
-    baseline = baseline_gain(model, [values[f"LQR_Q_{s}"] for s in
-                                     ("V", "ALPHA", "THETA", "Q", "ETA", "ETADOT", "EI")],
-                             (values["LQR_R_AO"], values["LQR_R_EC"]),
-                             int(values["IRL_ALGO"]), float(values["IRL_OBS_POLE"]))
-    settings = control_settings(values, seed=seed, baseline_K=baseline)
+    settings = control_settings(values, seed=seed)
+    settings = dataclasses.replace(settings, baseline_K=baseline_gain(
+        model, settings.q_diag, settings.r_diag, settings.algorithm, settings.observer_pole))
     learned = load_learned_gain(store, settings.algorithm, settings.n_z())
     core = AutopilotCore(settings, setpoint_ft_s=float(values["AS_CRUISE"]) * M_TO_FT,
                          learned_K=learned)

@@ -22,7 +22,7 @@ from hfa_bus.messages import (
     STATE_FIELDS,
     burst_field,
 )
-from hfa_bus.units import FT_TO_M, LBF_TO_N, M_TO_FT
+from hfa_bus.units import LBF_TO_N, M_TO_FT
 
 _STATE_FROM_SI = np.array([M_TO_FT, 1.0, M_TO_FT, 1.0, 1.0, 1.0, 1.0])
 _INPUT_FROM_SI = np.array([1.0 / LBF_TO_N, 1.0, 1.0, 1.0, 1.0])
@@ -73,8 +73,6 @@ class Measurement:
         return not self.full_state or bool(np.isfinite(self.x).all()
                                            and np.isfinite(self.x_dot).all())
 
-    def is_usable(self) -> bool:
-        return self.usable
 
 
 def measurement_from_sensors(msg: Sensors) -> Measurement:
@@ -99,16 +97,9 @@ def command_message(step: int, time_ns: int, u) -> ActuatorCommand:
     return ActuatorCommand(step, time_ns, *map(float, us))
 
 
-def ft_s_to_m_s(v_ft_s: float) -> float:
-    return v_ft_s * FT_TO_M
 
-
-def m_s_to_ft_s(v_m_s: float) -> float:
-    return v_m_s * M_TO_FT
-
-
-__all__ = ["Measurement", "measurement_from_sensors", "command_message", "ft_s_to_m_s",
-           "m_s_to_ft_s", "DESIGN_STATE_IDX", "DESIGN_INPUT_IDX", "SensorValid"]
+__all__ = ["Measurement", "measurement_from_sensors", "command_message", "DESIGN_STATE_IDX",
+           "DESIGN_INPUT_IDX", "SensorValid"]
 
 
 @dataclass(frozen=True)

@@ -344,7 +344,7 @@ class AutopilotCore:
         without it the step is one panel from its two end samples (trapezoid: far less
         accurate learning, see ``learning.panels``).
         """
-        if not m.is_usable() or (self.s.algorithm == 1 and not m.full_state):
+        if not m.usable or (self.s.algorithm == 1 and not m.full_state):
             return self._u  # hold the last good command
         if self.manual and self._engaged:
             self.modes.sensors_ok()

@@ -186,7 +186,7 @@ class AutopilotService:
         with self.lock:
             u = self.core.step(m, burst)
             self.last_measurement = m
-        if u is not None and m.is_usable():
+        if u is not None and m.usable:
             self._last_sensor_wall = now
         self.last_step, self.last_time_ns = msg.step, msg.time_ns
         if u is not None:

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from plant_sim.model import state_derivative
+from plant_sim.numdiff import jacobian
 from plant_sim.params import DEFAULT_PARAMS, VfaParameters
 from plant_sim.trim import TrimPoint, trim_at
 
@@ -31,34 +32,6 @@ DESIGN_INPUT_IDX = (2, 3)
 """Indices of u_p = [delta_ao, delta_ec] in the 5-input U."""
 DESIGN_STATE_NAMES = ("V_ft_s", "alpha_rad", "theta_rad", "q_rad_s", "eta_rad", "eta_dot_rad_s")
 DESIGN_INPUT_NAMES = ("delta_ao_rad", "delta_ec_rad")
-
-
-def jacobian(fun: Callable[[np.ndarray], np.ndarray], z0, *, rel_step: float = 1e-6,
-             abs_step: float = 1e-7, scheme: str = "central") -> np.ndarray:
-    """d fun / d z at ``z0`` by finite differences.
-
-    ``central``: (f(z + h) - f(z - h)) / 2h with h = rel_step |z_j| + abs_step.
-    ``richardson``: (4 D(h/2) - D(h)) / 3 from two central differences, O(h^4).
-    """
-    z0 = np.asarray(z0, dtype=float)
-    f0 = np.asarray(fun(z0), dtype=float)
-    jac = np.empty((f0.size, z0.size))
-
-    def central(j: int, h: float) -> np.ndarray:
-        dz = np.zeros_like(z0)
-        dz[j] = h
-        return (np.asarray(fun(z0 + dz)) - np.asarray(fun(z0 - dz))) / (2.0 * h)
-
-    for j in range(z0.size):
-        h = rel_step * abs(z0[j]) + abs_step
-        if scheme == "central":
-            jac[:, j] = central(j, h)
-        elif scheme == "richardson":
-            big = 100.0 * h  # larger step so that truncation, not round-off, is extrapolated
-            jac[:, j] = (4.0 * central(j, big / 2.0) - central(j, big)) / 3.0
-        else:
-            raise ValueError(f"unknown difference scheme {scheme!r} (central, richardson)")
-    return jac
 
 
 def linearize(f: Callable[[np.ndarray, np.ndarray], np.ndarray], x0, u0,

@@ -105,6 +105,7 @@ class NonlinearPlant:
         self.dt = float(physics_step_s)
         self._c = constants_for(params)
         self._x = x.copy()
+        self._x_dot: np.ndarray | None = None
         self.actuators = Actuators(params.actuators, u0, command_ramp_s)
         self.t_s = 0.0
         self.steps = 0
@@ -135,6 +136,7 @@ class NonlinearPlant:
             raise FloatingPointError(
                 f"plant state became non-finite within {duration_s} s after t = {self.t_s:.3f} s")
         self._x = x
+        self._x_dot = None
         a.position[:] = pos
         a.rate[:] = rate
         self.substeps = sub
@@ -148,10 +150,13 @@ class NonlinearPlant:
 
     @property
     def x_dot(self) -> np.ndarray:
-        """X' at the current state and actuator positions (what an ideal IMU would give)."""
-        out = np.empty(N_STATES)
-        rhs_into(self._c, self._x, self.actuators.position, out)
-        return out
+        """X' at the current state and actuator positions (what an ideal IMU would give).
+
+        Evaluated once per ``advance`` (sensors and ground truth both read it)."""
+        if self._x_dot is None:
+            self._x_dot = np.empty(N_STATES)
+            rhs_into(self._c, self._x, self.actuators.position, self._x_dot)
+        return self._x_dot.copy()
 
     @property
     def u(self) -> np.ndarray:

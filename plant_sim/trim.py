@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from plant_sim.model import state_derivative
+from plant_sim.numdiff import jacobian
 from plant_sim.params import DEFAULT_PARAMS, INPUT_NAMES, STATE_NAMES, VfaParameters
 
 V_TRIM_FT_S = 68.0
@@ -88,12 +89,7 @@ def _newton(fun, z0: np.ndarray, scale: np.ndarray, max_iter: int = 50):
     r = fun(z)
     res = float(np.max(np.abs(r)))
     for it in range(1, max_iter + 1):
-        jac = np.empty((len(r), len(z)))
-        for j in range(len(z)):
-            h = 1e-6 * scale[j]
-            dz = np.zeros_like(z)
-            dz[j] = h
-            jac[:, j] = (fun(z + dz) - fun(z - dz)) / (2 * h)
+        jac = jacobian(fun, z, steps=1e-6 * scale)
         try:
             step = np.linalg.solve(jac, -r)
         except np.linalg.LinAlgError:

@@ -38,6 +38,6 @@ def test_output_only_sensors_carry_airspeed_and_actuators_only():
     x = np.array([68.0, 0.05, 40000.0, 0.05, 0.0, 0.1, 0.0])
     m = measurement_from_sensors(sensors_message(3, 0, MeasurementMode.OUTPUT_ONLY, x,
                                                  np.zeros(7), np.ones(5), np.zeros(5)))
-    assert not m.full_state and m.is_usable()
+    assert not m.full_state and m.usable
     assert math.isclose(m.airspeed_ft_s, 68.0) and np.all(np.isnan(m.x[1:]))
     np.testing.assert_allclose(m.u, np.ones(5))
