@@ -6,12 +6,11 @@ owns no thread itself (the caller runs ``service.run()`` and stops it).
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 from dataclasses import dataclass
 from pathlib import Path
 
-from autopilot.baseline import baseline_gain, load_design_model
+from autopilot.baseline import load_design_model, with_model
 from autopilot.core import AutopilotCore
 from autopilot.parameters import ParameterStore
 from autopilot.service import AutopilotService, load_learned_gain
@@ -51,9 +50,7 @@ def build_autopilot(bus: Bus, vehicle: str, state_dir: str | Path, *,
             raise ValueError(f"algorithm {algorithm}: {result.reason}")
     values = params.values()
     model = load_design_model(model_path)
-    settings = control_settings(values, seed=seed)
-    settings = dataclasses.replace(settings, baseline_K=baseline_gain(
-        model, settings.q_diag, settings.r_diag, settings.algorithm, settings.observer_pole))
+    settings = with_model(control_settings(values, seed=seed), model)
     learned = load_learned_gain(store, settings.algorithm, settings.n_z())
     core = AutopilotCore(settings, setpoint_ft_s=float(values["AS_CRUISE"]) * M_TO_FT,
                          learned_K=learned)
@@ -82,8 +79,8 @@ def build_autopilot(bus: Bus, vehicle: str, state_dir: str | Path, *,
                     reverting.clear()
             return
         with service.lock:
-            outcome = core.reconfigure(control_settings(params.values(), seed=seed,
-                                                        baseline_K=core.s.baseline_K))
+            outcome = core.reconfigure(with_model(control_settings(params.values(), seed=seed),
+                                                  model))
         if not outcome.accepted:
             log.warning("parameter %s not applied now: %s", name, outcome.reason)
 

@@ -9,6 +9,7 @@ z_bar through K_bar = K M_bar (Lemma 2), which needs the model as well.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass
 from importlib import resources
@@ -16,8 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from autopilot.core import FILTER_REALIZATION
-from autopilot.learning.algorithm2 import ParameterizationFilters, parameterization_matrices
+from autopilot.core import FILTER_REALIZATION, ControlSettings
+from autopilot.learning.algorithm2 import (
+    ParameterizationFilters,
+    model_cost,
+    parameterization_matrices,
+)
 from autopilot.learning.augmented import augment, lqr_pi
 
 PACKAGED_MODEL = "design_model_eta5.json"
@@ -51,6 +56,16 @@ def load_design_model(path: str | Path | None = None) -> DesignModelData:
     return DesignModelData(A, B, C, float(d.get("eta_deg", float("nan"))))
 
 
+K0_R_FACTOR = 100.0
+"""The model-based Algorithm 2 initial gain is the LQR-PI for (Q, 100 R): a gentle gain."""
+
+
+def m_bar(model: DesignModelData, observer_pole: float = -5.0) -> np.ndarray:
+    """M_bar of Lemma 2 (eq. (33)) for the autopilot's filters."""
+    filters = ParameterizationFilters(6, 2, 1, observer_pole, FILTER_REALIZATION)
+    return parameterization_matrices(model.A, model.B, model.C, filters.Af, filters.b).M_bar
+
+
 def baseline_gain(model: DesignModelData, q_diag, r_diag, algorithm: int = 1,
                   observer_pole: float = -5.0) -> np.ndarray:
     """K of the LQR-PI (Algorithm 1's z) or K M_bar (Algorithm 2's z_bar)."""
@@ -58,6 +73,19 @@ def baseline_gain(model: DesignModelData, q_diag, r_diag, algorithm: int = 1,
     K, _ = lqr_pi(system, np.diag(q_diag), np.diag(r_diag))
     if algorithm == 1:
         return K
-    filters = ParameterizationFilters(6, 2, 1, observer_pole, FILTER_REALIZATION)
-    par = parameterization_matrices(model.A, model.B, model.C, filters.Af, filters.b)
-    return K @ par.M_bar
+    return K @ m_bar(model, observer_pole)
+
+
+def with_model(settings: ControlSettings, model: DesignModelData) -> ControlSettings:
+    """``settings`` with what the design model gives: the baseline gain and, for
+    Algorithm 2, the paper's Q_bar = M_bar^T Q M_bar and K_bar0 = K_lqr(Q, 100 R) M_bar
+    (used only when ``a2_model_cost`` / ``a2_model_k0`` ask for them)."""
+    K = baseline_gain(model, settings.q_diag, settings.r_diag, settings.algorithm,
+                      settings.observer_pole)
+    if settings.algorithm == 1:
+        return dataclasses.replace(settings, baseline_K=K)
+    M = m_bar(model, settings.observer_pole)
+    K0 = baseline_gain(model, settings.q_diag, K0_R_FACTOR * np.asarray(settings.r_diag),
+                       2, settings.observer_pole)
+    return dataclasses.replace(settings, baseline_K=K,
+                               q_bar=model_cost(np.diag(settings.q_diag), M), k0_model=K0)

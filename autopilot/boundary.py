@@ -116,10 +116,11 @@ class Burst:
     x_dot: np.ndarray
 
     def matches(self, m: Measurement) -> bool:
-        """The sub-samples belong to ``m``'s step and are usable for its mode."""
+        """The sub-samples belong to ``m``'s step and are usable for its mode (V and V'
+        always; every derivative in full-state mode)."""
         if self.step != m.step or len(self.airspeed_ft_s) == 0:
             return False
-        if not np.isfinite(self.airspeed_ft_s).all():
+        if not (np.isfinite(self.airspeed_ft_s).all() and np.isfinite(self.x_dot[:, 0]).all()):
             return False
         return not m.full_state or bool(np.isfinite(self.x_dot).all())
 

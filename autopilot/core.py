@@ -31,6 +31,7 @@ about 3e-8). Measured offline in this module's tests and the report.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -38,7 +39,8 @@ import numpy as np
 
 from autopilot.boundary import DESIGN_INPUT_IDX, DESIGN_STATE_IDX, Burst, Measurement
 from autopilot.episode import Episode, EpisodeSettings
-from autopilot.learning.algorithm2 import ParameterizationFilters, measured_cost
+from autopilot.learning.algorithm2 import RateDrivenFilters, measured_cost
+from autopilot.learning.quadrature import running_weights
 from autopilot.learning.results import GainHolder, LearningResult
 from autopilot.modes import ModeMachine
 from autopilot.outcome import Outcome
@@ -77,10 +79,28 @@ class ControlSettings:
     refine_stages: int = 1
     settle_s: float = 2.0
     seed: int = 0
+    a2_model_cost: bool = False
+    """Algorithm 2: the paper's Q_bar = M_bar^T Q M_bar (needs the model) instead of the
+    model-free cost on e."""
+    a2_model_k0: bool = False
+    """Algorithm 2: K_bar0 = K_lqr(Q, 100 R) M_bar (needs the model) instead of the
+    integral-only K0."""
     baseline_K: np.ndarray | None = field(default=None, compare=False)
+    q_bar: np.ndarray | None = field(default=None, compare=False)
+    """The model-based Q_bar when ``a2_model_cost`` (filled by ``baseline.with_model``)."""
+    k0_model: np.ndarray | None = field(default=None, compare=False)
+    """The model-based K_bar0 when ``a2_model_k0`` (filled by ``baseline.with_model``)."""
 
     def n_z(self) -> int:
         return 7 if self.algorithm == 1 else N_CTRL * N_DESIGN + N_DESIGN + 1
+
+    def initial_gain(self) -> np.ndarray:
+        """K0: the model-based K_bar0 if chosen and available, else integral-only on e."""
+        if self.algorithm == 2 and self.a2_model_k0 and self.k0_model is not None:
+            return np.array(self.k0_model, float)
+        K0 = np.zeros((N_CTRL, self.n_z()))
+        K0[:, -1] = self.k0_integral
+        return K0
 
 
 NOT_BETTER_TOL = 1e-3
@@ -114,9 +134,7 @@ class AutopilotCore:
     def __init__(self, settings: ControlSettings, setpoint_ft_s: float = 68.0,
                  learned_K: np.ndarray | None = None) -> None:
         self.s = settings
-        n_z = settings.n_z()
-        K0 = np.zeros((N_CTRL, n_z))
-        K0[:, -1] = settings.k0_integral
+        K0 = settings.initial_gain()
         self.K0 = K0
         self.gain = GainHolder(K0)
         if learned_K is not None and np.shape(learned_K) == K0.shape:
@@ -125,9 +143,12 @@ class AutopilotCore:
         self.setpoint_ft_s = float(setpoint_ft_s)
         self.trim_setpoint_ft_s = float(setpoint_ft_s)
         """The speed K0 can hold (the trim it engaged at)."""
-        self.filters = (ParameterizationFilters(N_DESIGN, N_CTRL, 1, settings.observer_pole,
-                                                FILTER_REALIZATION)
+        self.filters = (RateDrivenFilters(N_DESIGN, N_CTRL, 1, settings.observer_pole,
+                                          FILTER_REALIZATION)
                         if settings.algorithm == 2 else None)
+        self._v_data_ft_s = math.nan
+        """Algorithm 2's data airspeed: the integral of V' over the excitation (see step)."""
+        self._v_rate_last = 0.0
         self.episode: Episode | None = None
         self.last_result: LearningResult | None = None
         self.events: list[str] = []
@@ -263,10 +284,8 @@ class AutopilotCore:
         if settings.n_z() != self.s.n_z():
             return Outcome.denied("changing the algorithm needs a restart")
         if not self.modes.has_learned_gain:
-            K0 = np.zeros_like(self.K0)
-            K0[:, -1] = settings.k0_integral
-            self.K0 = K0
-            self.gain = GainHolder(K0)
+            self.K0 = settings.initial_gain()
+            self.gain = GainHolder(self.K0)
         self.s = settings
         return Outcome.ok()
 
@@ -278,6 +297,8 @@ class AutopilotCore:
             return None
         if self.s.algorithm == 1:
             Q = np.diag(self.s.q_diag)
+        elif self.s.a2_model_cost and self.s.q_bar is not None:
+            Q = self.s.q_bar  # the paper's Q_bar = M_bar^T Q M_bar
         else:  # model-free cost on the measured error and the control rate
             Q = measured_cost(N_DESIGN, N_CTRL, 1, error_weight=self.s.q_diag[-1])
         return ep.data(), Q, np.diag(self.s.r_diag), self.gain.K
@@ -362,17 +383,22 @@ class AutopilotCore:
             self._engaged = True
             self._prev = None
             if self.filters is not None:
-                # Filter DEVIATIONS from the values at engagement: the parameterization
-                # x_p = M_u zeta_u + M_y zeta_y (Lemma 2) holds for deviations from the
-                # trim, so filters at rest on absolute values start with a large error that
-                # decays only like (5t)^5 e^(-5t) (irl-notes section 3).
-                self._filter_origin = (m.u[idx].copy(), float(m.x[0]))
-                self.filters.reset(np.zeros(N_CTRL), [0.0])
+                # The filters run on the rates and start at rest (w = zeta' = 0): the
+                # parameterization x_p = M_u zeta_u + M_y zeta_y (Lemma 2) holds for
+                # deviations from the trim, and filters at rest on absolute values would
+                # start with an error that decays only like (5t)^5 e^(-5t) (irl-notes
+                # section 3).
+                self.filters.reset()
+                self._v_data_ft_s = float(m.x[0])
+                self._v_rate_last = float(m.x_dot[0])
         h = self._h()
         e = m.x[0] - self.setpoint_ft_s
         self.tracking_error_ft_s = e
         Z_step = self._panel_samples(m, burst, e)
         z = Z_step[-1]
+        if self.filters is not None:  # the control law uses the measured error
+            z = z.copy()
+            z[-1] = e
         self._maybe_next_stage(m.t_s)
         ep = self.episode
         if (ep is not None and self._prev is not None and m.step == self._prev[0] + 1
@@ -394,16 +420,19 @@ class AutopilotCore:
         else:
             self._steady_since = None
         self._last_t = m.t_s
-        self._prev = (m.step, z, exploring, m.u[idx].copy())
+        self._prev = (m.step, Z_step[-1], exploring, m.u[idx].copy())
         return self._u.copy()
 
     def _panel_samples(self, m: Measurement, burst: Burst | None, e: float) -> np.ndarray:
         """z (or z_bar) at the start of the step just ended, its sub-samples, and now.
 
-        Advances the Algorithm 2 filters through the sub-samples (the actuators ramp
-        linearly between the measured positions at the two ends).
+        Algorithm 2: advances the rate-driven filters through the sub-samples (the actuator
+        rate is constant over the step: the plant ramps each command) and builds the data's
+        error from the integral of V' across them (fourth-order running weights), anchored
+        to the measured V whenever no excitation is running. Within an excitation the data's
+        V then agrees with the rates the filters see to quadrature accuracy, where the
+        measured V carries rounding of its own (V = 68 ft/s against deviations of 1e-7).
         """
-        idx = list(DESIGN_INPUT_IDX)
         ok = burst is not None and burst.matches(m)
         v_cmd = self.setpoint_ft_s
         if self.filters is None:
@@ -413,22 +442,41 @@ class AutopilotCore:
             else:
                 rows = [np.concatenate([m.x_p_dot, [e]])]
         else:
-            rows = []
-            u0, y0 = self._filter_origin
-            u_end = m.u[idx] - u0
-            u_start = self._prev[3] - u0 if self._prev is not None else u_end
-            if ok:
-                n = len(burst.airspeed_ft_s)
-                for j, V_j in enumerate(burst.airspeed_ft_s):
-                    self.filters.step(u_start + (u_end - u_start) * (j + 1) / n, [V_j - y0],
-                                      burst.h_sub_s)
-                    rows.append(self.filters.z_bar(V_j - v_cmd))
-            else:
-                self.filters.step(u_end, [m.x[0] - y0], self._h())
-                rows.append(self.filters.z_bar(e))
+            rows = self._filter_rows(m, burst if ok else None, v_cmd)
         start = self._prev[1] if self._prev is not None else rows[0]
         return np.vstack([start, *rows])
 
+    def _filter_rows(self, m: Measurement, burst: Burst | None, v_cmd: float) -> list:
+        idx = list(DESIGN_INPUT_IDX)
+        h = self._h()
+        u_end = m.u[idx]
+        u_start = self._prev[3] if self._prev is not None else u_end
+        u_rate = (u_end - u_start) / h
+        if burst is not None:
+            v_rates = np.concatenate([[self._v_rate_last], burst.x_dot[:, 0]])
+            h_sub = burst.h_sub_s
+        else:
+            v_rates = np.array([self._v_rate_last, m.x_dot[0]])
+            h_sub = h
+        n = len(v_rates) - 1
+        v_sub = self._v_data_ft_s + h_sub * (_running_weights(n) @ v_rates)
+        if not np.all(np.isfinite(v_sub)):
+            v_sub = np.full(n, float(m.x[0]))
+        self.filters.start_step(u_rate)
+        rows = []
+        for j in range(n):
+            self.filters.step(u_rate, v_rates[j + 1:j + 2], h_sub)
+            rows.append(self.filters.z_bar(v_sub[j] - v_cmd))
+        ep = self.episode
+        exciting = ep is not None and ep.phase is LearningPhase.EXCITATION
+        self._v_data_ft_s = float(v_sub[-1]) if exciting else float(m.x[0])
+        self._v_rate_last = float(v_rates[-1])
+        return rows
+
     _dt: float | None = None
     _prev: tuple | None = None
-    _filter_origin: tuple = (np.zeros(N_CTRL), 0.0)
+
+
+@functools.lru_cache(maxsize=8)
+def _running_weights(n: int) -> np.ndarray:
+    return running_weights(n)

@@ -120,11 +120,24 @@ PARAMETERS: tuple[ParamDef, ...] = (
     _r("EXC_W_MAX", 30.0, 0.01, 500.0, "rad/s", "Highest excitation frequency"),
     _i("EXC_NSINES", 50, 1, 500, "", "Sinusoids per excitation channel"),
     _r("IRL_WINDOW", 10.4, 1.0, 120.0, "s", "Learning data window N*dT (longer if needed)"),
+    # Algorithm 2 (measured on the nonlinear VFA through the autopilot's loop, 5 seeds): its
+    # 228 unknowns need the phugoid (0.75 rad/s) in the data and several of its periods:
+    # from 0.2 rad/s over 41.6 s the data condition drops from ~2e9 (20.8 s) to ~6e7 and
+    # the cost gaps from 1e-4..6e-2 (one seed rejected) to 2e-7..5e-5; from 2 rad/s one
+    # seed in five is rejected.
+    _r("IRL_A2_WINDOW", 41.6, 1.0, 240.0, "s", "Algorithm 2 data window N*dT"),
+    _r("EXC_A2_W_MIN", 0.2, 0.01, 500.0, "rad/s", "Algorithm 2 lowest excitation frequency"),
     _r("IRL_DT", 0.05, 0.001, 1.0, "s", "Learning interval dT (whole control steps)"),
     _i("IRL_REFINE", 1, 0, 5, "", "Refinement episodes from the learned gain per run"),
     _i("CTRL_BASELINE", 0, 0, 1, "", "1: fly the model-based LQR-PI baseline gain"),
     _i("IRL_ALGO", 1, 1, 2, "", "1 full-state (Algorithm 1), 2 output feedback (Algorithm 2)"),
     _r("IRL_OBS_POLE", -5.0, -50.0, -0.1, "rad/s", "Algorithm 2 observer pole (all at this)"),
+    # Algorithm 2's cost and initial gain. Model-based by default: on the nonlinear VFA the
+    # model-free cost on e gives an indefinite P_0 (rejected) in 3 of 5 seeds and the
+    # integral-only K0's slow loop gives data that fail in 5 of 5 (measured as above); the
+    # packaged design model supplies M_bar (Lemma 2), as in the paper.
+    _i("IRL_A2_COST", 1, 0, 1, "", "Algorithm 2 cost: 0 on e (model-free), 1 paper M'QM"),
+    _i("IRL_A2_K0", 1, 0, 1, "", "Algorithm 2 K0: 0 integral-only, 1 LQR(Q,100R) M (model)"),
     _r("IRL_K0_I0", _K0_DEFAULTS[0], -10.0, 10.0, "rad/ft", "Initial gain K0 on e, delta_ao"),
     _r("IRL_K0_I1", _K0_DEFAULTS[1], -10.0, 10.0, "rad/ft", "Initial gain K0 on e, delta_ec"),
     *(_r(gain_name(i, j), 0.0, -1e6, 1e6, "learner units", f"Learned gain K[{i},{j}]", True)
@@ -146,7 +159,7 @@ PARAMETERS: tuple[ParamDef, ...] = (
 
 # Pairs (low, high) that must stay ordered, plus the cruise inside the airspeed bounds.
 _ORDERED = (("AS_MIN", "AS_MAX"), ("AS_MIN", "AS_CRUISE"), ("AS_CRUISE", "AS_MAX"),
-            ("EXC_W_MIN", "EXC_W_MAX"))
+            ("EXC_W_MIN", "EXC_W_MAX"), ("EXC_A2_W_MIN", "EXC_W_MAX"))
 
 
 @dataclass(frozen=True)

@@ -15,21 +15,26 @@ from hfa_bus.units import M_TO_FT
 
 def control_settings(values: Mapping[str, float], *, seed: int = 0,
                      baseline_K: np.ndarray | None = None) -> ControlSettings:
-    """ControlSettings from parameter ``values`` (``ParameterStore.values()``)."""
+    """ControlSettings from parameter ``values`` (``ParameterStore.values()``); Algorithm 2
+    takes its own window and lowest excitation frequency (``IRL_A2_*``, ``EXC_A2_*``)."""
+    algorithm = int(values["IRL_ALGO"])
     return ControlSettings(
-        algorithm=int(values["IRL_ALGO"]),
+        algorithm=algorithm,
         q_diag=tuple(float(values[f"LQR_Q_{s}"]) for s in AUG_STATE_NAMES),
         r_diag=(float(values["LQR_R_AO"]), float(values["LQR_R_EC"])),
         k0_integral=(float(values["IRL_K0_I0"]), float(values["IRL_K0_I1"])),
         excitation_rms=float(values["EXC_RMS"]),
-        band_rad_s=(float(values["EXC_W_MIN"]), float(values["EXC_W_MAX"])),
+        band_rad_s=(float(values["EXC_W_MIN" if algorithm == 1 else "EXC_A2_W_MIN"]),
+                    float(values["EXC_W_MAX"])),
         n_sines=int(values["EXC_NSINES"]),
-        window_s=float(values["IRL_WINDOW"]),
+        window_s=float(values["IRL_WINDOW" if algorithm == 1 else "IRL_A2_WINDOW"]),
         interval_s=float(values["IRL_DT"]),
         observer_pole=float(values["IRL_OBS_POLE"]),
         airspeed_min_ft_s=float(values["AS_MIN"]) * M_TO_FT,
         airspeed_max_ft_s=float(values["AS_MAX"]) * M_TO_FT,
         refine_stages=int(values.get("IRL_REFINE", 1)),
+        a2_model_cost=bool(values.get("IRL_A2_COST", 0)),
+        a2_model_k0=bool(values.get("IRL_A2_K0", 0)),
         seed=seed,
         baseline_K=baseline_K,
     )

@@ -517,7 +517,8 @@ def _burst_namespace() -> dict:
             "integrates data over the control period (the IRL learner) uses them: within one\n"
             "command period the actuator rate is constant and the signals are smooth, so a\n"
             "rule over these points is exact to high order. Output-only mode: only\n"
-            "the airspeed is valid, derivatives are NaN."),
+            "the airspeed and its derivative are valid (as in ``Sensors``), the other\n"
+            "derivatives are NaN."),
         "__annotations__": {},
         "__module__": __name__,
     }

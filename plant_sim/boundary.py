@@ -63,7 +63,8 @@ def burst_message(step: int, time_ns: int, mode: MeasurementMode, substeps: np.n
                   sample_period_ns: int) -> SensorBurst:
     """A ``SensorBurst`` from the physics sub-steps (rows [x (7), x_dot (7)], imperial).
 
-    Output-only mode keeps the airspeed and sends NaN derivatives; unused slots are NaN.
+    Output-only mode keeps the airspeed and its derivative (as ``Sensors`` does) and sends
+    NaN for the other derivatives; unused slots are NaN.
     Built positionally (the field order is ``BURST_SIGNALS`` per slot): this runs every
     sensor period.
     """
@@ -72,6 +73,8 @@ def burst_message(step: int, time_ns: int, mode: MeasurementMode, substeps: np.n
     if n:
         rows = substeps[len(substeps) - n:]
         slots[:n, 0] = rows[:, 0] * FT_TO_M
-        if mode is not MeasurementMode.OUTPUT_ONLY:
+        if mode is MeasurementMode.OUTPUT_ONLY:
+            slots[:n, 1] = rows[:, 7] * STATE_TO_SI[0]
+        else:
             slots[:n, 1:] = rows[:, 7:] * STATE_TO_SI
     return SensorBurst(step, time_ns, n, sample_period_ns, *slots.ravel().tolist())

@@ -43,8 +43,15 @@ def _steps_for(duration_s: float, dt: float) -> int:
 
 
 @njit(cache=True)
-def rk4_advance(c, x, pos, cmd, rate_limit, h, n, rate, ramp, sub):
-    """``n`` RK4 steps of plant + actuators under a held command; updates x, pos, rate.
+def rk4_advance(c, x_ref, dx, pos, cmd, rate_limit, h, n, rate, ramp, sub):
+    """``n`` RK4 steps of plant + actuators under a held command; updates dx, pos, rate.
+
+    The state is ``x = x_ref + dx`` and RK4 integrates the deviation ``dx`` (the
+    right-hand side is evaluated at ``x_ref + dx``). Why: near the trim an RK4 increment
+    (h V' ~ 1e-9 ft/s under learning excitation) added to V = 68 ft/s keeps only a few
+    digits, and those rounding errors accumulate as a random walk that is not in the
+    state derivative; on deviations they stay relative to the deviation itself. The
+    learning data (Algorithm 2's 228 columns, condition ~2e9) need that accuracy.
 
     If ``sub`` has ``n`` rows, row j receives the state (7) and its derivative
     (7) at the end of physics step j (the sub-samples of a ``SensorBurst``).
@@ -67,25 +74,29 @@ def rk4_advance(c, x, pos, cmd, rate_limit, h, n, rate, ramp, sub):
         actuator_step(pos, cmd, rate_limit, h, u0, u1, rate, ramp)
         for i in range(m):
             um[i] = 0.5 * (u0[i] + u1[i])
-        rhs_into(c, x, u0, k1)
         for i in range(7):
-            xt[i] = x[i] + 0.5 * h * k1[i]
+            xt[i] = x_ref[i] + dx[i]
+        rhs_into(c, xt, u0, k1)
+        for i in range(7):
+            xt[i] = x_ref[i] + (dx[i] + 0.5 * h * k1[i])
         rhs_into(c, xt, um, k2)
         for i in range(7):
-            xt[i] = x[i] + 0.5 * h * k2[i]
+            xt[i] = x_ref[i] + (dx[i] + 0.5 * h * k2[i])
         rhs_into(c, xt, um, k3)
         for i in range(7):
-            xt[i] = x[i] + h * k3[i]
+            xt[i] = x_ref[i] + (dx[i] + h * k3[i])
         rhs_into(c, xt, u1, k4)
         for i in range(7):
-            x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            dx[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         if record:
-            rhs_into(c, x, u1, k4)
             for i in range(7):
-                sub[j, i] = x[i]
+                xt[i] = x_ref[i] + dx[i]
+            rhs_into(c, xt, u1, k4)
+            for i in range(7):
+                sub[j, i] = xt[i]
                 sub[j, 7 + i] = k4[i]
     for i in range(7):
-        if not math.isfinite(x[i]):
+        if not math.isfinite(dx[i]):
             return False
     return True
 
@@ -104,7 +115,9 @@ class NonlinearPlant:
         self.params = params
         self.dt = float(physics_step_s)
         self._c = constants_for(params)
-        self._x = x.copy()
+        self._x_ref = x.copy()
+        """Reference of the deviation coordinates (the initial state, usually a trim)."""
+        self._dx = np.zeros(N_STATES)
         self._x_dot: np.ndarray | None = None
         self.actuators = Actuators(params.actuators, u0, command_ramp_s)
         self.t_s = 0.0
@@ -127,15 +140,15 @@ class NonlinearPlant:
         """
         n = _steps_for(duration_s, self.dt)
         a = self.actuators
-        x = self._x.copy()
+        dx = self._dx.copy()
         pos = a.position.copy()
         rate = a.rate.copy()
         sub = np.empty((n if self.record_substeps else 0, 14))
-        if not rk4_advance(self._c, x, pos, a.command, a.slew, self.dt, n, rate,
+        if not rk4_advance(self._c, self._x_ref, dx, pos, a.command, a.slew, self.dt, n, rate,
                            a.ramp_s is not None, sub):
             raise FloatingPointError(
                 f"plant state became non-finite within {duration_s} s after t = {self.t_s:.3f} s")
-        self._x = x
+        self._dx = dx
         self._x_dot = None
         a.position[:] = pos
         a.rate[:] = rate
@@ -146,7 +159,7 @@ class NonlinearPlant:
     @property
     def x(self) -> np.ndarray:
         """State [V, alpha, h, theta, q, eta, eta_dot] (imperial)."""
-        return self._x.copy()
+        return self._x_ref + self._dx
 
     @property
     def x_dot(self) -> np.ndarray:
@@ -155,7 +168,7 @@ class NonlinearPlant:
         Evaluated once per ``advance`` (sensors and ground truth both read it)."""
         if self._x_dot is None:
             self._x_dot = np.empty(N_STATES)
-            rhs_into(self._c, self._x, self.actuators.position, self._x_dot)
+            rhs_into(self._c, self.x, self.actuators.position, self._x_dot)
         return self._x_dot.copy()
 
     @property

@@ -141,6 +141,49 @@ class ParameterizationFilters:
         return np.concatenate([du.ravel(), dy.ravel(), np.atleast_1d(np.asarray(error, float))])
 
 
+class RateDrivenFilters:
+    """The filters of eq. (10) run on the signal RATES: their states are ``w = zeta'``.
+
+    Differentiating ``zeta' = Af zeta + b s`` gives ``w' = Af w + b s'``, so the ``zeta'``
+    entries of ``z_bar`` (eq. (33)) are the states of the same filter driven by ``u'``
+    (the actuator rates) and ``y'`` (V' from the sensors). Started at ``w = 0`` (signals at
+    rest), ``w`` equals the ``zeta'`` of :class:`ParameterizationFilters` on deviations.
+
+    Why: ``Af zeta + b y`` cancels to about the size of ``y'`` / ``lam`` for slow signals, so
+    it loses the digits of ``y`` (V = 68 ft/s, deviations of 1e-7 under the small excitation
+    the nonlinear plant needs); the rates are measured near zero at full relative precision.
+    On the nonlinear VFA through the autopilot's sampled loop this took Algorithm 2 from
+    rejected (P_0 indefinite) to an accepted gain (measured, ``tests/unit/autopilot``).
+    """
+
+    def __init__(self, n: int, m: int, p: int, pole_rad_s: float = DEFAULT_OBSERVER_POLE_RAD_S,
+                 realization: str = "scaled_companion"):
+        self._bank = ParameterizationFilters(n, m, p, pole_rad_s, realization)
+        self.n, self.m, self.p = n, m, p
+        self.Af, self.b = self._bank.Af, self._bank.b
+
+    @property
+    def n_z_bar(self) -> int:
+        return self._bank.n_z_bar
+
+    def reset(self) -> None:
+        """Signals at rest: ``w = zeta' = 0``."""
+        self._bank.reset(np.zeros(self.m), np.zeros(self.p), steady=False)
+
+    def start_step(self, u_rate) -> None:
+        """Hold ``u' = u_rate`` over the step that follows (a ramped actuator)."""
+        self._bank._u = np.array(u_rate, float).reshape(self.m)
+
+    def step(self, u_rate, y_rate, dt: float) -> None:
+        """Advance by ``dt`` to the new rates (linear in between)."""
+        self._bank.step(u_rate, y_rate, dt)
+
+    def z_bar(self, error) -> np.ndarray:
+        """``[zeta_u'; zeta_y'; e]`` (eq. (33)) from the filter states."""
+        return np.concatenate([self._bank.zeta_u.ravel(), self._bank.zeta_y.ravel(),
+                               np.atleast_1d(np.asarray(error, float))])
+
+
 def z_bar_from_states(zeta_u, zeta_y, u, y, error, Af, b) -> np.ndarray:
     """``z_bar`` from filter states ``zeta_u`` (m, n), ``zeta_y`` (p, n) and signals (eq. (33))."""
     du = np.asarray(zeta_u) @ Af.T + np.outer(u, b)

@@ -39,3 +39,28 @@ def _check(rule: str) -> str:
     if rule not in _PANEL:
         raise ValueError(f"unknown quadrature rule {rule!r}; choose one of {RULES}")
     return rule
+
+
+def running_weights(n: int) -> np.ndarray:
+    """Weights ``W`` (n x (n + 1)) with ``int_{t_0}^{t_j} f ~ sum_i W[j - 1, i] f(t_i)`` for
+    ``n + 1`` samples one unit apart (multiply by the step ``h``).
+
+    Each unit interval integrates the cubic through the four nearest samples (fewer when
+    ``n < 3``): fourth order, for integrating a measured rate across the sub-samples of one
+    control step (the airspeed of Algorithm 2's data from ``V'``).
+    """
+    if n < 1:
+        raise ValueError(f"need at least one interval, got {n}")
+    W = np.zeros((n, n + 1))
+    span = min(3, n)
+    for j in range(n):  # interval [j, j + 1]
+        lo = min(max(j - 1, 0), n - span)
+        nodes = np.arange(lo, lo + span + 1, dtype=float)
+        for i, node in enumerate(nodes):
+            others = np.delete(nodes, i)
+            basis = np.poly1d(np.poly(others)) / np.prod(node - others)
+            antiderivative = basis.integ()
+            W[j, lo + i] += antiderivative(j + 1.0) - antiderivative(float(j))
+        if j:
+            W[j] += W[j - 1]
+    return W

@@ -31,7 +31,8 @@ def test_burst_survives_the_bus_to_the_autopilot_in_imperial_units():
     np.testing.assert_allclose(b.x_dot, sub[:, 7:], rtol=1e-15)
     out = burst_from_message(burst_message(7, 0, MeasurementMode.OUTPUT_ONLY, sub, 2_500_000))
     np.testing.assert_allclose(out.airspeed_ft_s, sub[:, 0], rtol=1e-15)
-    assert np.all(np.isnan(out.x_dot))
+    np.testing.assert_allclose(out.x_dot[:, 0], sub[:, 7], rtol=1e-15)  # V' is an output too
+    assert np.all(np.isnan(out.x_dot[:, 1:]))
 
 
 def test_output_only_sensors_carry_airspeed_and_actuators_only():
