@@ -272,3 +272,50 @@ def learn_output_feedback(data: IrlData, Q_bar, R, K_bar0, *, n_outputs: int = 1
     :func:`~autopilot.learning.algorithm1.solve_policy_iteration`.
     """
     return solve_policy_iteration(data, Q_bar, R, K_bar0, n_integral=n_outputs, **options)
+
+
+def output_feedback_loop(A_p, B_p, C_p, Af, b):
+    """``(F0, G0, S)`` of the velocity-form output-feedback loop on a linear model:
+    ``w = [x_p'; e; w_u; w_y]`` with ``w' = F0 w + G0 v`` and ``z_bar = S w``.
+
+    The filters run on the rates (``RateDrivenFilters``): ``w_u' = Af w_u + b v`` and
+    ``w_y' = Af w_y + b C_p x_p'``, so ``w_u = zeta_u'`` and ``w_y = zeta_y'`` (eq. (33)).
+    """
+    n, m = B_p.shape
+    nf = Af.shape[0]
+    n_w = n + 1 + (m + 1) * nf
+    F0 = np.zeros((n_w, n_w))
+    G0 = np.zeros((n_w, m))
+    F0[:n, :n] = A_p
+    G0[:n] = B_p
+    F0[n, :n] = C_p[0]
+    for i in range(m):
+        sl = slice(n + 1 + i * nf, n + 1 + (i + 1) * nf)
+        F0[sl, sl] = Af
+        G0[sl, i] = b
+    sl = slice(n + 1 + m * nf, n_w)
+    F0[sl, sl] = Af
+    F0[sl, :n] = np.outer(b, C_p[0])
+    S = np.zeros(((m + 1) * nf + 1, n_w))
+    S[: (m + 1) * nf, n + 1:] = np.eye((m + 1) * nf)
+    S[-1, n] = 1.0
+    return F0, G0, S
+
+
+def output_feedback_cost(A_p, B_p, C_p, Af, b, K_bar, Q, R, M_bar):
+    """Closed-loop cost of ``v = -K_bar z_bar`` on the linear plant from unit-covariance
+    ``z_bar(0)`` consistent with the parameterization (``z(0) = M_bar z_bar(0)``); ``inf`` if
+    the 25-state loop is unstable. Comparable with ``trace(M_bar^T P* M_bar)``."""
+    F0, G0, S = output_feedback_loop(A_p, B_p, C_p, Af, b)
+    F = F0 - G0 @ K_bar @ S
+    if np.max(np.linalg.eigvals(F).real) >= 0:
+        return float("inf")
+    n = A_p.shape[0]
+    Cz = np.zeros((n + 1, F.shape[0]))
+    Cz[:, : n + 1] = np.eye(n + 1)
+    Qw = Cz.T @ Q @ Cz + S.T @ K_bar.T @ R @ K_bar @ S
+    Pw = sla.solve_continuous_lyapunov(F.T, -Qw)
+    T = np.zeros((F.shape[0], S.shape[0]))  # w(0) = T z_bar(0)
+    T[: n + 1] = M_bar
+    T[n + 1:] = np.eye(S.shape[0])[: S.shape[0] - 1]
+    return float(np.trace(T.T @ Pw @ T))

@@ -11,12 +11,13 @@ from autopilot.learning.algorithm2 import (
     learn_output_feedback,
     measured_cost,
     model_cost,
+    output_feedback_cost,
     parameterization_matrices,
 )
 from autopilot.learning.augmented import lqr_pi
 from autopilot.learning.presets import ALGORITHM2, PAPER_ALGORITHM2, default_weights
 
-from .episodes import algorithm2_data, output_feedback_cost
+from .episodes import algorithm2_data
 from .vfa import design_matrices, system
 
 Q, R = default_weights()

@@ -17,12 +17,12 @@ from autopilot.learning.algorithm2 import (
     learn_output_feedback,
     measured_cost,
     model_cost,
+    output_feedback_cost,
     parameterization_matrices,
 )
 from autopilot.learning.augmented import is_stabilizing, lqr_pi, relative_cost_gap
 from autopilot.learning.presets import ALGORITHM1, ALGORITHM2, default_weights
 
-from .episodes import output_feedback_cost
 from .nonlinear_sim import run_algorithm1, run_algorithm2
 from .vfa import ETA_RAD, design_matrices, system
 

@@ -249,3 +249,23 @@ def test_a_plant_that_leaves_the_flight_envelope_resets_to_trim_and_says_why():
     assert "departed" in core.last_departure and "outside" in core.last_departure
     np.testing.assert_allclose(core.sim.x, core.trim.x)  # back at trim, still counting steps
     assert core.step > 1
+
+
+def test_tiny_perturbations_keep_their_digits_because_rk4_integrates_deviations():
+    # The response to a 1e-11 rad command step must be 1/100 of the response to 1e-9
+    # (the nonlinearity is far below either). Integrating the absolute state, every RK4
+    # increment added to V = 68 ft/s keeps few digits and the rounding random-walks: the
+    # ratio was off by 2.9e-3 in V (measured); on deviations it holds to about 1e-5.
+    tp = trim_at(math.radians(5.0))
+    responses = []
+    for amplitude in (1e-11, 1e-9):
+        plant = NonlinearPlant(tp.x, tp.u)
+        u = np.array(tp.u, float)
+        u[3] += amplitude
+        plant.set_command(u)
+        for _ in range(1000):
+            plant.advance(0.01)
+        responses.append((plant.x - tp.x) / amplitude)
+    design = [0, 1, 3, 4, 5, 6]  # h (index 2) barely moves in 10 s
+    mismatch = np.abs(responses[0] - responses[1])[design] / np.abs(responses[1])[design]
+    assert np.all(mismatch < 1e-4), mismatch

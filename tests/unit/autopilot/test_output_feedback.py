@@ -1,0 +1,112 @@
+"""Algorithm 2 in the autopilot: rate-driven filters, sub-sample integration, and a learning
+run through the core on the NONLINEAR plant (issue 4)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from autopilot.baseline import load_design_model, m_bar, with_model
+from autopilot.boundary import burst_from_message, command_message, measurement_from_sensors
+from autopilot.core import FILTER_REALIZATION, AutopilotCore
+from autopilot.learning.algorithm1 import solve_policy_iteration
+from autopilot.learning.algorithm2 import (
+    ParameterizationFilters,
+    RateDrivenFilters,
+    output_feedback_cost,
+)
+from autopilot.learning.augmented import augment, lqr_pi
+from autopilot.learning.quadrature import running_weights
+from autopilot.parameters import ParameterStore
+from autopilot.settings import control_settings
+from hfa_bus import AutopilotMode, MeasurementMode
+from plant_sim.core import PlantConfig, PlantCore
+
+
+@pytest.mark.parametrize("n", [3, 4, 8])
+def test_running_weights_integrate_cubics_exactly(n):
+    t = np.arange(n + 1, dtype=float)
+    W = running_weights(n)
+    for k in range(4):
+        np.testing.assert_allclose(W @ t**k, t[1:] ** (k + 1) / (k + 1), rtol=1e-12,
+                                   atol=1e-12)
+
+
+def test_running_weights_are_fourth_order():
+    errors = []
+    for h in (0.02, 0.01):
+        t = np.arange(5) * h
+        errors.append(np.max(np.abs(h * running_weights(4) @ np.cos(7 * t)
+                                    - np.sin(7 * t[1:]) / 7)))
+    assert 2**4 * 0.8 < errors[0] / errors[1] < 2**6  # local O(h^5), four intervals
+
+
+def test_rate_driven_filters_equal_the_derivative_of_the_signal_filters():
+    # From rest, filtering the rates gives zeta' of filtering the signals (eq. (33)).
+    h = 1e-3
+    t = np.arange(0, 6.0, h)
+    envelope = (1 - np.cos(np.minimum(t, 1.0) * np.pi)) / 2  # smooth start from rest
+    u = np.column_stack([envelope * np.sin(2 * t), envelope * np.cos(3 * t) - envelope])
+    y = envelope * np.sin(1.3 * t + 0.4) * 0.7
+    du, dy = np.gradient(u, h, axis=0), np.gradient(y, h)
+    signal = ParameterizationFilters(6, 2, 1, -5.0, FILTER_REALIZATION)
+    rates = RateDrivenFilters(6, 2, 1, -5.0, FILTER_REALIZATION)
+    signal.reset(np.zeros(2), [0.0])
+    rates.reset()
+    for k in range(1, len(t)):
+        signal.step(u[k], [y[k]], h)
+        rates.step(du[k], [dy[k]], h)
+    expected = signal.z_bar(0.0)
+    np.testing.assert_allclose(rates.z_bar(0.0), expected, atol=2e-5 * np.abs(expected).max())
+
+
+def _fly_learning(seed: int):
+    """One Algorithm 2 learning run with the default parameters, core + plant, no bus."""
+    values = ParameterStore().values()
+    values["IRL_ALGO"] = 2
+    settings = with_model(control_settings(values, seed=seed), load_design_model())
+    core = AutopilotCore(settings)
+    plant = PlantCore(PlantConfig(measurement=MeasurementMode.OUTPUT_ONLY))
+    started, results = False, []
+    window = settings.window_s * core.stages + 5.0 * core.stages
+    for k in range(int((3.0 + window) / 0.01)):
+        msg = plant.sensors()
+        burst = burst_from_message(plant.burst()) if k else None
+        u = core.step(measurement_from_sensors(msg), burst)
+        plant.apply_command(command_message(msg.step, msg.time_ns, u))
+        plant.advance()
+        if not started and k * 0.01 >= 3.0:
+            assert core.start_learning().accepted
+            started = True
+        job = core.pending_solve()
+        if job is not None:
+            results.append(solve_policy_iteration(*job))
+            core.finish_learning(results[-1])
+        if results and core.modes.mode is not AutopilotMode.LEARNING:
+            break
+    assert plant.resets_on_divergence == 0
+    return core, results, settings
+
+
+def test_algorithm2_learns_through_the_core_on_the_nonlinear_plant_from_v_and_actuators():
+    # The bar of the learning issue (Algorithm 2, nonlinear plant): stabilizing, cost within
+    # 1e-2 of the optimum in the median; the gain is judged on plant_sim's linearization.
+    dm = load_design_model()
+    gaps = []
+    for seed in range(3):
+        core, results, s = _fly_learning(seed)
+        assert core.modes.mode is AutopilotMode.HOLD_LEARNED, [r.reason for r in results]
+        Q, R = np.diag(s.q_diag), np.diag(s.r_diag)
+        M = m_bar(dm, s.observer_pole)
+        _, P = lqr_pi(augment(dm.A, dm.B, dm.C), Q, R)
+        J_star = float(np.trace(M.T @ P @ M))
+        J = output_feedback_cost(dm.A, dm.B, dm.C, core.filters.Af, core.filters.b,
+                                 core.gain.K, Q, R, M)
+        assert math.isfinite(J), f"seed {seed}: accepted but not stabilizing"
+        gaps.append((J - J_star) / J_star)
+    print("Algorithm 2 through the core, nonlinear plant: cost gaps",
+          " ".join(f"{g:.2e}" for g in gaps))
+    assert np.median(gaps) <= 1e-2
+    assert max(gaps) <= 1e-3  # measured 2e-7..5e-5 over 5 seeds
