@@ -18,11 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from autopilot.core import FILTER_REALIZATION, ControlSettings
-from autopilot.learning.algorithm2 import (
-    ParameterizationFilters,
-    model_cost,
-    parameterization_matrices,
-)
+from autopilot.learning.algorithm2 import ParameterizationFilters, parameterization_matrices
 from autopilot.learning.augmented import augment, lqr_pi
 
 PACKAGED_MODEL = "design_model_eta5.json"
@@ -87,5 +83,4 @@ def with_model(settings: ControlSettings, model: DesignModelData) -> ControlSett
     M = m_bar(model, settings.observer_pole)
     K0 = baseline_gain(model, settings.q_diag, K0_R_FACTOR * np.asarray(settings.r_diag),
                        2, settings.observer_pole)
-    return dataclasses.replace(settings, baseline_K=K,
-                               q_bar=model_cost(np.diag(settings.q_diag), M), k0_model=K0)
+    return dataclasses.replace(settings, baseline_K=K, m_bar=M, k0_model=K0)

@@ -39,7 +39,7 @@ import numpy as np
 
 from autopilot.boundary import DESIGN_INPUT_IDX, DESIGN_STATE_IDX, Burst, Measurement
 from autopilot.episode import Episode, EpisodeSettings
-from autopilot.learning.algorithm2 import RateDrivenFilters, measured_cost
+from autopilot.learning.algorithm2 import RateDrivenFilters, measured_cost, model_cost
 from autopilot.learning.quadrature import running_weights
 from autopilot.learning.results import GainHolder, LearningResult
 from autopilot.modes import ModeMachine
@@ -86,13 +86,23 @@ class ControlSettings:
     """Algorithm 2: K_bar0 = K_lqr(Q, 100 R) M_bar (needs the model) instead of the
     integral-only K0."""
     baseline_K: np.ndarray | None = field(default=None, compare=False)
-    q_bar: np.ndarray | None = field(default=None, compare=False)
-    """The model-based Q_bar when ``a2_model_cost`` (filled by ``baseline.with_model``)."""
+    m_bar: np.ndarray | None = field(default=None, compare=False)
+    """Algorithm 2: the model's M_bar of Lemma 2 (z = M_bar z_bar; ``baseline.with_model``)."""
     k0_model: np.ndarray | None = field(default=None, compare=False)
     """The model-based K_bar0 when ``a2_model_k0`` (filled by ``baseline.with_model``)."""
 
     def n_z(self) -> int:
         return 7 if self.algorithm == 1 else N_CTRL * N_DESIGN + N_DESIGN + 1
+
+    def state_feedback_view(self, K: np.ndarray) -> np.ndarray | None:
+        """The 2 x 7 gain on z = [x_p'; e] that ``K`` amounts to: ``K`` itself (Algorithm 1)
+        or ``K_bar M_bar^+`` (Algorithm 2, exact when K_bar = K M_bar; needs the model)."""
+        K = np.asarray(K, float)
+        if self.algorithm == 1:
+            return K
+        if self.m_bar is None:
+            return None
+        return K @ np.linalg.pinv(self.m_bar)
 
     def initial_gain(self) -> np.ndarray:
         """K0: the model-based K_bar0 if chosen and available, else integral-only on e."""
@@ -297,8 +307,8 @@ class AutopilotCore:
             return None
         if self.s.algorithm == 1:
             Q = np.diag(self.s.q_diag)
-        elif self.s.a2_model_cost and self.s.q_bar is not None:
-            Q = self.s.q_bar  # the paper's Q_bar = M_bar^T Q M_bar
+        elif self.s.a2_model_cost and self.s.m_bar is not None:
+            Q = model_cost(np.diag(self.s.q_diag), self.s.m_bar)  # the paper's M_bar^T Q M_bar
         else:  # model-free cost on the measured error and the control rate
             Q = measured_cost(N_DESIGN, N_CTRL, 1, error_weight=self.s.q_diag[-1])
         return ep.data(), Q, np.diag(self.s.r_diag), self.gain.K

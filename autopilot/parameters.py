@@ -91,9 +91,15 @@ def _i(name, default, lo, hi, unit, text, ro=False) -> ParamDef:
     return ParamDef(name, ParamType.INT32, default, lo, hi, unit, text, ro)
 
 
-# Cost weights: Q = I on z = [x_p'; e], R = 10 I (the learning presets' default_weights; the
-# paper's Table 2 is missing from our copy).
+# Cost weights on z = [x_p'; e] and v (the paper's Table 2 is missing from our copy): Q = I,
+# R = 100 I. Why not the learning library's reference R = 10 I: Algorithm 2's output-feedback
+# law K M_bar (Lemma 2) rests on the eta = 5 deg model; after a +5 ft/s step the dihedral of
+# the nonlinear VFA moves from +5 to about -4 deg, and with R = 10 I that loop departs (with
+# the learned and with the model-based gain alike), with R = 100 I it settles in 4.3 s like
+# the state feedback. Algorithm 1 learns as well with it (cost gap 5e-8 over the bus).
+# Measured through the services (tests/integration/services).
 _Q_DEFAULTS = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+_R_DEFAULTS = (100.0, 100.0)
 _Q_UNITS = ("(ft/s^2)^-2", "(rad/s)^-2", "(rad/s)^-2", "(rad/s^2)^-2", "(rad/s)^-2",
             "(rad/s^2)^-2", "(ft/s)^-2")
 # An integral-only K0 (seed paper Remark 11's K0 = 0 is not admissible, irl-notes section 1):
@@ -108,8 +114,8 @@ PARAMETERS: tuple[ParamDef, ...] = (
        "Cruise airspeed (DO_CHANGE_SPEED -2 returns here); trim 68 ft/s"),
     *(_r(f"LQR_Q_{s}", q, 0.0, 1e6, u, f"LQR state weight Q[{k},{k}] on {s}' (eq. 16 cost)")
       for k, (s, q, u) in enumerate(zip(AUG_STATE_NAMES, _Q_DEFAULTS, _Q_UNITS, strict=True))),
-    _r("LQR_R_AO", 10.0, 1e-6, 1e6, "(rad/s)^-2", "LQR input weight R[0,0] on delta_ao'"),
-    _r("LQR_R_EC", 10.0, 1e-6, 1e6, "(rad/s)^-2", "LQR input weight R[1,1] on delta_ec'"),
+    _r("LQR_R_AO", _R_DEFAULTS[0], 1e-6, 1e6, "(rad/s)^-2", "LQR input weight R[0,0] on delta_ao'"),
+    _r("LQR_R_EC", _R_DEFAULTS[1], 1e-6, 1e6, "(rad/s)^-2", "LQR input weight R[1,1] on delta_ec'"),
     # Excitation and window of the sampled-data protocol (100 Hz control, 2.5 ms bursts),
     # measured on the nonlinear VFA at eta = 5 deg over 10 seeds: 2-30 rad/s at 3e-7 rad/s rms
     # keeps the phugoid (0.75 rad/s) out of the data, and the first episode from K0 lands at
@@ -140,6 +146,7 @@ PARAMETERS: tuple[ParamDef, ...] = (
     _i("IRL_A2_K0", 1, 0, 1, "", "Algorithm 2 K0: 0 integral-only, 1 LQR(Q,100R) M (model)"),
     _r("IRL_K0_I0", _K0_DEFAULTS[0], -10.0, 10.0, "rad/ft", "Initial gain K0 on e, delta_ao"),
     _r("IRL_K0_I1", _K0_DEFAULTS[1], -10.0, 10.0, "rad/ft", "Initial gain K0 on e, delta_ec"),
+    # Algorithm 2 learns K_bar (2 x 19, in learned_gain.json); these show K_bar M_bar^+.
     *(_r(gain_name(i, j), 0.0, -1e6, 1e6, "learner units", f"Learned gain K[{i},{j}]", True)
       for i in range(N_INPUTS) for j in range(N_AUG_STATES)),
     _i("IRL_K_VALID", 0, 0, 1, "", "1 when a learned gain is stored", True),

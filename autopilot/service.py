@@ -40,6 +40,8 @@ log = logging.getLogger("autopilot.service")
 GAIN_RECORD = "learned_gain"
 EPISODE_RECORD = "last_episode"
 STATUS_PERIOD_S = 0.5
+BURST_WAIT_S = 0.005
+"""Longest wait for a step's ``SensorBurst`` after its ``Sensors`` (see ``_burst_for``)."""
 
 
 def jsonable(obj):
@@ -112,6 +114,9 @@ class AutopilotService:
         """Called from the loop thread once per iteration (outside the lock)."""
         self.last_measurement = None
         self.last_solve_s = float("nan")
+        self._bursts_seen = False
+        self.bursts_missed = 0
+        """Steps whose burst did not come within ``BURST_WAIT_S``."""
         self.started_wall = clock()
 
     # -- liveliness ---------------------------------------------------------------------
@@ -177,12 +182,38 @@ class AutopilotService:
                 self._last_status_wall = now
                 self._last_mode = mode
 
+    def _burst_for(self, step: int):
+        """The ``SensorBurst`` of ``step``, waiting up to ``BURST_WAIT_S`` for it.
+
+        The plant publishes the burst just before the ``Sensors`` of the same step, but the
+        two keys have their own subscribers, so the sensors can overtake it (measured: about
+        a quarter of the steps in lockstep). A step without its burst costs Algorithm 1 the
+        learning interval and leaves Algorithm 2's filters with a coarser update, so the
+        loop waits briefly for it once the plant has been seen sending bursts.
+        """
+        found = None
+        for b in self._bursts.drain():
+            if b.step == step:
+                found = b
+        deadline = self.clock() + BURST_WAIT_S
+        while found is None and self._bursts_seen:
+            remaining = deadline - self.clock()
+            if remaining <= 0:
+                self.bursts_missed += 1
+                break
+            b = self._bursts.get(timeout=remaining)
+            if b is not None and b.step == step:
+                found = b
+            elif b is not None and b.step > step:
+                break  # the plant moved on (should not happen before our command)
+        if found is not None:
+            self._bursts_seen = True
+            return burst_from_message(found)
+        return None
+
     def _on_sensors(self, msg: Sensors, now: float) -> None:
         m = measurement_from_sensors(msg)
-        burst = None
-        for b in self._bursts.drain():
-            if b.step == msg.step:
-                burst = burst_from_message(b)
+        burst = self._burst_for(msg.step)
         with self.lock:
             u = self.core.step(m, burst)
             self.last_measurement = m

@@ -151,7 +151,7 @@ class AutopilotVehicle:
             core = self.service.core
             phase = _run_phase(core)
             result = core.last_result
-            K = core.gain.K if core.modes.has_learned_gain else None
+            K = core.s.state_feedback_view(core.gain.K) if core.modes.has_learned_gain else None
         key = (phase, id(result), core.gain_updates)
         if key == self._published:
             return

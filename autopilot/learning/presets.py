@@ -127,7 +127,9 @@ PRESETS = {s.name: s for s in (ALGORITHM1, ALGORITHM2, SITL_ALGORITHM1, PAPER_AL
 
 
 def default_weights(n_z: int = 7, m: int = 2) -> tuple[np.ndarray, np.ndarray]:
-    """The project's ``(Q, R)`` for ``J = int z^T Q z + v^T R v``: ``Q = I``, ``R = 10 I``.
+    """The library's reference ``(Q, R)`` for ``J = int z^T Q z + v^T R v``: ``Q = I``,
+    ``R = 10 I`` (its tests and presets). The autopilot flies ``R = 100 I`` by default (its
+    ``LQR_*`` parameters, ``autopilot.parameters``, say why).
 
     On the VFA at eta = 5 deg the LQR-PI closed loop then has its slowest poles at -0.031,
     -1.0 and -3.3 +/- 3.2j rad/s and its fastest at -17.6 +/- 13.7j rad/s.

@@ -1,11 +1,12 @@
 """Issue 4 acceptance: plant and autopilot as two processes over zenoh, lockstep.
 
-A learning run (episode + refinement) started over MAVLink completes; its gain
-meets the nonlinear bars of the learning issue (closed-loop cost on the
-linearization within 1e-3 of the LQR-PI optimum); after a +5 ft/s step the
-airspeed settles within 0.1 ft/s of the new setpoint and stays there; the
-model-based baseline flies the same step in the same run and the two tracking
-errors (integral of |e|) are within 10 % of each other.
+For Algorithm 1 (full-state sensors) and Algorithm 2 (output-only sensors: V, V' and
+the actuators), each: a learning run (episode + refinement) started over MAVLink
+completes; its gain meets the nonlinear bars of the learning issue (closed-loop cost on
+the linearization within 1e-3 of the LQR-PI optimum for Algorithm 1, 1e-2 for Algorithm
+2); after a +5 ft/s step the airspeed settles within 0.1 ft/s of the new setpoint and
+stays there; the model-based baseline flies the same step in the same run and the two
+tracking errors (integral of |e|) are within 10 % of each other.
 """
 
 from __future__ import annotations
@@ -17,8 +18,12 @@ import numpy as np
 import pytest
 from pymavlink import mavutil
 
+from autopilot.baseline import load_design_model, m_bar
+from autopilot.core import FILTER_REALIZATION
+from autopilot.learning.algorithm2 import filter_realization, output_feedback_cost
 from autopilot.learning.augmented import augment, lqr_pi, relative_cost_gap
-from autopilot.parameters import gain_name
+from autopilot.parameters import ParameterStore, gain_name
+from autopilot.settings import control_settings
 from bench.system import Gcs, Observer, flying_system, wait_for
 from hfa_bus import AutopilotMode
 from hfa_bus.units import FT_TO_M
@@ -26,9 +31,16 @@ from plant_sim.linearize import design_model
 
 pytestmark = pytest.mark.integration
 INSTANCE = 80
+INSTANCE_ALGORITHM2 = 122
 STEP_FT_S = 5.0
 BAND_FT_S = 0.1
 WINDOW_S = 40.0  # sim time observed after each step
+
+
+def _weights():
+    """(Q, R) of the autopilot's default parameters (what it learns and flies)."""
+    s = control_settings(ParameterStore().values())
+    return np.diag(s.q_diag), np.diag(s.r_diag)
 
 
 def _step_metrics(obs: Observer, t0: float, target: float):
@@ -64,21 +76,58 @@ def test_learning_run_then_step_tracks_like_the_baseline(tmp_path):
 
         dm = design_model(math.radians(5.0))
         system = augment(dm.A, dm.B, dm.C)
-        Q, R = np.eye(7), 10.0 * np.eye(2)
+        Q, R = _weights()
         K_lqr, _ = lqr_pi(system, Q, R)
         gap = relative_cost_gap(system, K, Q, R)
         rel = np.linalg.norm(K - K_lqr) / np.linalg.norm(K_lqr)
         print(f"learned over the bus: ||K - K_lqr|| / ||K_lqr|| = {rel:.2e}, cost gap {gap:.2e}")
         assert gap <= 1e-3  # the nonlinear bar of the learning issue (median)
 
-        settle_l, iae_l, tail_l = _fly_step(gcs, obs, 68.0, 68.0 + STEP_FT_S)
-        print(f"learned gain: settles in {settle_l:.2f} s, IAE {iae_l:.4f} ft, tail {tail_l:.4f}")
-        assert settle_l < WINDOW_S - 10.0 and tail_l <= BAND_FT_S
+        _learned_step_then_baseline_step(gcs, obs)
 
-        _fly_step(gcs, obs, 68.0 + STEP_FT_S, 68.0)  # back to trim speed
-        assert gcs.set_param("CTRL_BASELINE", 1) == 1
-        wait_for(lambda: obs.status.mode == AutopilotMode.BASELINE, 10, "BASELINE mode")
-        settle_b, iae_b, tail_b = _fly_step(gcs, obs, 68.0, 68.0 + STEP_FT_S)
-        print(f"baseline gain: settles in {settle_b:.2f} s, IAE {iae_b:.4f} ft, tail {tail_b:.4f}")
-        assert settle_b < WINDOW_S - 10.0 and tail_b <= BAND_FT_S
-        assert abs(iae_l - iae_b) <= 0.10 * iae_b
+
+def _learned_step_then_baseline_step(gcs: Gcs, obs: Observer) -> None:
+    """+5 ft/s with the learned gain, back, then the same step with the baseline: both
+    settle within 0.1 ft/s and stay; their integrals of |e| within 10 %."""
+    settle_l, iae_l, tail_l = _fly_step(gcs, obs, 68.0, 68.0 + STEP_FT_S)
+    print(f"learned gain: settles in {settle_l:.2f} s, IAE {iae_l:.4f} ft, tail {tail_l:.4f}")
+    assert settle_l < WINDOW_S - 10.0 and tail_l <= BAND_FT_S
+
+    _fly_step(gcs, obs, 68.0 + STEP_FT_S, 68.0)  # back to trim speed
+    assert gcs.set_param("CTRL_BASELINE", 1) == 1
+    wait_for(lambda: obs.status.mode == AutopilotMode.BASELINE, 10, "BASELINE mode")
+    settle_b, iae_b, tail_b = _fly_step(gcs, obs, 68.0, 68.0 + STEP_FT_S)
+    print(f"baseline gain: settles in {settle_b:.2f} s, IAE {iae_b:.4f} ft, tail {tail_b:.4f}")
+    assert settle_b < WINDOW_S - 10.0 and tail_b <= BAND_FT_S
+    assert abs(iae_l - iae_b) <= 0.10 * iae_b
+
+
+def test_algorithm2_learns_from_v_and_actuators_then_tracks_like_the_baseline(tmp_path):
+    with flying_system(tmp_path, tmp_path / "state", INSTANCE_ALGORITHM2,
+                       plant_args=("--sync", "lockstep", "--measurement", "output"),
+                       autopilot_args=("--algorithm", "2")) as (svc, obs, gcs):
+        ack = gcs.command(mavutil.mavlink.MAV_CMD_USER_1, timeout_s=300)
+        assert ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED, svc.autopilot.log()[-2000:]
+        assert gcs.get_param("IRL_K_VALID") == 1
+        stored = json.loads((svc.state_dir / "learned_gain.json").read_text())
+        assert stored["algorithm"] == 2
+        K_bar = np.array(stored["K"])
+        assert K_bar.shape == (2, 19)
+
+        dm = load_design_model()  # the autopilot's packaged model = plant_sim's (tested)
+        Q, R = _weights()
+        M = m_bar(dm)
+        K_lqr, P = lqr_pi(augment(dm.A, dm.B, dm.C), Q, R)
+        Af, b = filter_realization(6, -5.0, FILTER_REALIZATION)
+        J = output_feedback_cost(dm.A, dm.B, dm.C, Af, b, K_bar, Q, R, M)
+        J_star = float(np.trace(M.T @ P @ M))
+        gap = (J - J_star) / J_star
+        rel = np.linalg.norm(K_bar - K_lqr @ M) / np.linalg.norm(K_lqr @ M)
+        print(f"Algorithm 2 over the bus: ||K_bar - K_lqr M_bar|| / ||K_lqr M_bar|| = "
+              f"{rel:.2e}, cost gap {gap:.2e}")
+        assert math.isfinite(J) and gap <= 1e-2  # the learning issue's Algorithm 2 bar
+        K_view = np.array([[gcs.get_param(gain_name(i, j)) for j in range(7)]
+                           for i in range(2)])
+        assert np.linalg.norm(K_view - K_lqr) <= 0.05 * np.linalg.norm(K_lqr)
+
+        _learned_step_then_baseline_step(gcs, obs)
