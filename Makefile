@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 run: $(STAMP)
-	$(PY) -m autopilot sitl
+	$(PY) -m autopilot sitl $(ARGS)
 
 test: $(STAMP)
 	bash scripts/install-test-deps.sh

@@ -13,7 +13,14 @@ from functools import cached_property
 
 import numpy as np
 
-from hfa_bus import ActuatorCommand, SensorBurst, Sensors, SensorValid
+from hfa_bus import (
+    ActuatorCommand,
+    FloatView,
+    SensorBurst,
+    Sensors,
+    SensorValid,
+    encode_floats,
+)
 from hfa_bus.messages import (
     ACTUATOR_FIELDS,
     ACTUATOR_RATE_FIELDS,
@@ -67,28 +74,38 @@ class Measurement:
     @cached_property
     def usable(self) -> bool:
         """Airspeed and actuators finite (and the full state when it claims to be full)."""
-        if not (math.isfinite(self.x[0]) and math.isfinite(self.x_dot[0])
-                and np.isfinite(self.u).all() and np.isfinite(self.u_rate).all()):
-            return False
-        return not self.full_state or bool(np.isfinite(self.x).all()
-                                           and np.isfinite(self.x_dot).all())
+        if self.full_state:
+            return bool(np.isfinite(np.concatenate((self.x, self.x_dot, self.u,
+                                                    self.u_rate))).all())
+        return bool(math.isfinite(self.x[0]) and math.isfinite(self.x_dot[0])
+                    and np.isfinite(np.concatenate((self.u, self.u_rate))).all())
 
 
 
 def measurement_from_sensors(msg: Sensors) -> Measurement:
     """Convert a ``Sensors`` message (SI) to a ``Measurement`` (imperial)."""
-    x = np.array([getattr(msg, f) for f in STATE_FIELDS]) * _STATE_FROM_SI
-    xd = np.array([getattr(msg, f) for f in STATE_DERIVATIVE_FIELDS]) * _STATE_FROM_SI
-    u = np.array([getattr(msg, f) for f in ACTUATOR_FIELDS]) * _INPUT_FROM_SI
-    ur = np.array([getattr(msg, f) for f in ACTUATOR_RATE_FIELDS]) * _INPUT_FROM_SI
-    full = (int(msg.valid_mask) & 0x7F) == 0x7F
+    f = np.array([getattr(msg, name) for name in _SENSOR_FLOATS], dtype=float)
+    return _measurement(msg.step, msg.time_ns, int(msg.valid_mask), f)
+
+
+def measurement_from_view(view: FloatView) -> Measurement:
+    """``measurement_from_sensors`` for a ``Sensors`` payload decoded by
+    ``decode_floats`` (the service's per-step path: no message object)."""
+    return _measurement(view.header.step, view.header.time_ns, int(view.head[1]),
+                        view.floats)
+
+
+def _measurement(step: int, time_ns: int, mask: int, f: np.ndarray) -> Measurement:
+    x = f[0:7] * _STATE_FROM_SI
+    xd = f[7:14] * _STATE_FROM_SI
+    u = f[14:19] * _INPUT_FROM_SI
+    ur = f[19:24] * _INPUT_FROM_SI
+    full = (mask & 0x7F) == 0x7F
     if not full:
-        mask = int(msg.valid_mask)
-        for i in range(7):
-            if not mask & (1 << i):
-                x[i] = np.nan
-                xd[i] = np.nan
-    return Measurement(msg.step, msg.time_ns, full, x, xd, u, ur)
+        invalid = [i for i in range(7) if not mask & (1 << i)]
+        x[invalid] = np.nan
+        xd[invalid] = np.nan
+    return Measurement(step, time_ns, full, x, xd, u, ur)
 
 
 def command_message(step: int, time_ns: int, u) -> ActuatorCommand:
@@ -97,9 +114,15 @@ def command_message(step: int, time_ns: int, u) -> ActuatorCommand:
     return ActuatorCommand(step, time_ns, *map(float, us))
 
 
+def command_payload(step: int, time_ns: int, u) -> bytes:
+    """The wire bytes of ``command_message(...)`` (the per-step path)."""
+    return encode_floats(ActuatorCommand, step, time_ns, (),
+                         np.asarray(u, dtype=float) / _INPUT_FROM_SI)
 
-__all__ = ["Measurement", "measurement_from_sensors", "command_message", "DESIGN_STATE_IDX",
-           "DESIGN_INPUT_IDX", "SensorValid"]
+
+
+__all__ = ["Measurement", "measurement_from_sensors", "measurement_from_view", "command_message",
+           "command_payload", "DESIGN_STATE_IDX", "DESIGN_INPUT_IDX", "SensorValid"]
 
 
 @dataclass(frozen=True)
@@ -120,20 +143,34 @@ class Burst:
         always; every derivative in full-state mode)."""
         if self.step != m.step or len(self.airspeed_ft_s) == 0:
             return False
-        if not (np.isfinite(self.airspeed_ft_s).all() and np.isfinite(self.x_dot[:, 0]).all()):
-            return False
-        return not m.full_state or bool(np.isfinite(self.x_dot).all())
+        if m.full_state:
+            return bool(np.isfinite(self.airspeed_ft_s).all() and np.isfinite(self.x_dot).all())
+        return bool(np.isfinite(self.airspeed_ft_s).all() and np.isfinite(self.x_dot[:, 0]).all())
 
 
 _BURST_NAMES = tuple(burst_field(j, f) for j in range(BURST_MAX_SAMPLES)
                      for f in ("airspeed_m_s", *STATE_DERIVATIVE_FIELDS))
 _BURST_WIDTH = 1 + len(STATE_DERIVATIVE_FIELDS)
+_SENSOR_FLOATS = (*STATE_FIELDS, *STATE_DERIVATIVE_FIELDS, *ACTUATOR_FIELDS,
+                  *ACTUATOR_RATE_FIELDS)
+"""The float64 fields of ``Sensors`` in wire order (the trailing run ``decode_floats`` gives)."""
 
 
 def burst_from_message(msg: SensorBurst) -> Burst:
-    """Convert a ``SensorBurst`` (SI) to a ``Burst`` (imperial); runs every control step."""
+    """Convert a ``SensorBurst`` (SI) to a ``Burst`` (imperial)."""
     n = min(int(msg.n_samples), BURST_MAX_SAMPLES)
     flat = np.array([getattr(msg, name) for name in _BURST_NAMES[:n * _BURST_WIDTH]],
-                    dtype=float).reshape(n, _BURST_WIDTH)
-    return Burst(msg.step, msg.sample_period_ns * 1e-9, flat[:, 0] * M_TO_FT,
+                    dtype=float)
+    return _burst(msg.step, msg.sample_period_ns, n, flat)
+
+
+def burst_from_view(view: FloatView) -> Burst:
+    """``burst_from_message`` for a payload decoded by ``decode_floats`` (per-step path)."""
+    n = min(int(view.head[0]), BURST_MAX_SAMPLES)
+    return _burst(view.header.step, view.head[1], n, view.floats[:n * _BURST_WIDTH])
+
+
+def _burst(step: int, sample_period_ns: int, n: int, flat: np.ndarray) -> Burst:
+    flat = flat.reshape(n, _BURST_WIDTH)
+    return Burst(step, sample_period_ns * 1e-9, flat[:, 0] * M_TO_FT,
                  flat[:, 1:] * _STATE_FROM_SI)

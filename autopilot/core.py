@@ -387,7 +387,7 @@ class AutopilotCore:
             if 0 < dt < 1.0:
                 self._dt = dt
         self.modes.sensors_ok()
-        idx = list(DESIGN_INPUT_IDX)
+        idx = _U_P
         if not self._engaged:  # bumpless: start from the measured actuator positions
             self._u = m.u.copy()
             self._engaged = True
@@ -419,9 +419,8 @@ class AutopilotCore:
         v = -self.gain_in_use() @ z
         if exploring:
             v = v + ep.exploration(m.t_s)
-        u_p = self._u[idx]
-        u_new = np.clip(u_p + v * h, self.s.u_lower, self.s.u_upper)
-        if np.all(np.isfinite(u_new)):
+        u_new = np.minimum(np.maximum(self._u[idx] + v * h, self._u_lower), self._u_upper)
+        if math.isfinite(u_new[0]) and math.isfinite(u_new[1]):
             self._u[idx] = u_new
         # steadiness bookkeeping
         if abs(e) < self.s.steady_error_ft_s and abs(m.x_dot[0]) < self.s.steady_rate_ft_s2:
@@ -446,20 +445,25 @@ class AutopilotCore:
         ok = burst is not None and burst.matches(m)
         v_cmd = self.setpoint_ft_s
         if self.filters is None:
+            n = len(burst.airspeed_ft_s) if ok else 1
+            Z = np.empty((n + 1, N_DESIGN + 1))
             if ok:
-                rows = np.column_stack([burst.x_dot[:, list(DESIGN_STATE_IDX)],
-                                        burst.airspeed_ft_s - v_cmd])
+                Z[1:, :N_DESIGN] = burst.x_dot[:, _X_P]
+                Z[1:, N_DESIGN] = burst.airspeed_ft_s - v_cmd
             else:
-                rows = [np.concatenate([m.x_p_dot, [e]])]
-        else:
-            rows = self._filter_rows(m, burst if ok else None, v_cmd)
-        start = self._prev[1] if self._prev is not None else rows[0]
-        return np.vstack([start, *rows])
+                Z[1, :N_DESIGN] = m.x_dot[_X_P]
+                Z[1, N_DESIGN] = e
+            Z[0] = self._prev[1] if self._prev is not None else Z[1]
+            return Z
+        rows = self._filter_rows(m, burst if ok else None, v_cmd)
+        Z = np.empty((len(rows) + 1, rows.shape[1]))
+        Z[1:] = rows
+        Z[0] = self._prev[1] if self._prev is not None else rows[0]
+        return Z
 
-    def _filter_rows(self, m: Measurement, burst: Burst | None, v_cmd: float) -> list:
-        idx = list(DESIGN_INPUT_IDX)
+    def _filter_rows(self, m: Measurement, burst: Burst | None, v_cmd: float) -> np.ndarray:
         h = self._h()
-        u_end = m.u[idx]
+        u_end = m.u[_U_P]
         u_start = self._prev[3] if self._prev is not None else u_end
         u_rate = (u_end - u_start) / h
         if burst is not None:
@@ -472,11 +476,13 @@ class AutopilotCore:
         v_sub = self._v_data_ft_s + h_sub * (_running_weights(n) @ v_rates)
         if not np.all(np.isfinite(v_sub)):
             v_sub = np.full(n, float(m.x[0]))
-        self.filters.start_step(u_rate)
-        rows = []
+        f = self.filters
+        f.start_step(u_rate)
+        rows = np.empty((n, f.n_z_bar))
         for j in range(n):
-            self.filters.step(u_rate, v_rates[j + 1:j + 2], h_sub)
-            rows.append(self.filters.z_bar(v_sub[j] - v_cmd))
+            f.step(u_rate, v_rates[j + 1], h_sub)
+            rows[j, :-1] = f.W.ravel()
+        rows[:, -1] = v_sub - v_cmd
         ep = self.episode
         exciting = ep is not None and ep.phase is LearningPhase.EXCITATION
         self._v_data_ft_s = float(v_sub[-1]) if exciting else float(m.x[0])
@@ -485,6 +491,27 @@ class AutopilotCore:
 
     _dt: float | None = None
     _prev: tuple | None = None
+
+    @property
+    def _u_lower(self) -> np.ndarray:
+        return self._limits()[0]
+
+    @property
+    def _u_upper(self) -> np.ndarray:
+        return self._limits()[1]
+
+    def _limits(self) -> tuple[np.ndarray, np.ndarray]:
+        lim = self.__dict__.get("_lim")
+        if lim is None or lim[0] is not self.s:
+            lim = (self.s, np.array(self.s.u_lower, float), np.array(self.s.u_upper, float))
+            self.__dict__["_lim"] = lim
+        return lim[1], lim[2]
+
+
+_U_P = slice(DESIGN_INPUT_IDX[0], DESIGN_INPUT_IDX[-1] + 1)
+"""u_p = [delta_ao, delta_ec] as a slice of the 5 inputs (contiguous: no copy to index)."""
+assert tuple(range(5))[_U_P] == DESIGN_INPUT_IDX
+_X_P = np.array(DESIGN_STATE_IDX)
 
 
 @functools.lru_cache(maxsize=8)

@@ -20,7 +20,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
 
-from autopilot.boundary import burst_from_message, command_message, measurement_from_sensors
+from autopilot.boundary import burst_from_view, command_payload, measurement_from_view
 from autopilot.core import AutopilotCore
 from autopilot.learning.algorithm1 import solve_policy_iteration
 from autopilot.outcome import Outcome
@@ -29,6 +29,7 @@ from hfa_bus import (
     AutopilotStatus,
     Bus,
     Delivery,
+    DropCounter,
     Keys,
     MessageQueue,
     SensorBurst,
@@ -40,6 +41,8 @@ log = logging.getLogger("autopilot.service")
 GAIN_RECORD = "learned_gain"
 EPISODE_RECORD = "last_episode"
 STATUS_PERIOD_S = 0.5
+HOUSEKEEPING_PERIOD_S = 0.01
+"""Period of the loop thread's timers (watchdog, solver hand-off, events, status)."""
 BURST_WAIT_S = 0.005
 """Longest wait for a step's ``SensorBurst`` after its ``Sensors`` (see ``_burst_for``)."""
 
@@ -96,8 +99,12 @@ class AutopilotService:
         self.lock = threading.RLock()
         """Guards ``core``: MAVLink handlers call in from other threads."""
         self._stop = threading.Event()
-        self._sensors = MessageQueue(bus, self.keys.sensors, Sensors)
-        self._bursts = MessageQueue(bus, self.keys.sensor_burst, SensorBurst)
+        # Per-step streams as float views (codec.decode_floats): no message objects. Each
+        # Sensors message is answered on the thread that delivers it (no hand-off to the
+        # loop thread: measured 55 us per step in lockstep); the loop keeps the timers.
+        self.sensor_drops = DropCounter(self.keys.sensors)
+        self._bursts = MessageQueue(bus, self.keys.sensor_burst, SensorBurst, as_floats=True)
+        self._sensors = bus.subscribe(self.keys.sensors, self._on_sensor_sample)
         self._token = bus.declare_liveliness(self.keys.alive_autopilot)
         self._plant_alive = False
         self._watch = bus.watch_liveliness(self.keys.alive_plant, self._on_plant_liveliness)
@@ -156,14 +163,26 @@ class AutopilotService:
             except Exception:  # a listener must never break the loop
                 log.exception("event listener failed")
 
+    def _on_sensor_sample(self, _key: str, payload: bytes) -> None:
+        view = self.sensor_drops.decode_floats(payload, Sensors)
+        if view is None or self._stop.is_set():
+            return
+        try:
+            self._on_sensors(view, self.clock())
+        except Exception:  # the delivering thread must survive anything
+            log.exception("control step failed; the last command holds")
+
     def run(self, max_wall_s: float | None = None) -> None:
+        """Timers and housekeeping until ``stop()``: the data watchdog, the learning solver,
+        events, tick hooks and status. Sensors are answered as they arrive (see above)."""
         t_end = None if max_wall_s is None else self.clock() + max_wall_s
         while not self._stop.is_set() and (t_end is None or self.clock() < t_end):
-            msg = self._sensors.get(timeout=0.05)
+            # Not woken per sample: a loop thread running beside every control step only
+            # competes with it for the GIL.
+            if self._stop.wait(HOUSEKEEPING_PERIOD_S):
+                break
             now = self.clock()
-            if msg is not None:
-                self._on_sensors(msg, now)
-            elif now - self._last_sensor_wall > self.data_timeout_s:
+            if now - self._last_sensor_wall > self.data_timeout_s:
                 with self.lock:
                     was = self.core.modes.mode
                     self.core.sensors_lost()
@@ -193,7 +212,7 @@ class AutopilotService:
         """
         found = None
         for b in self._bursts.drain():
-            if b.step == step:
+            if b.header.step == step:
                 found = b
         deadline = self.clock() + BURST_WAIT_S
         while found is None and self._bursts_seen:
@@ -202,27 +221,27 @@ class AutopilotService:
                 self.bursts_missed += 1
                 break
             b = self._bursts.get(timeout=remaining)
-            if b is not None and b.step == step:
+            if b is not None and b.header.step == step:
                 found = b
-            elif b is not None and b.step > step:
+            elif b is not None and b.header.step > step:
                 break  # the plant moved on (should not happen before our command)
         if found is not None:
             self._bursts_seen = True
-            return burst_from_message(found)
+            return burst_from_view(found)
         return None
 
-    def _on_sensors(self, msg: Sensors, now: float) -> None:
-        m = measurement_from_sensors(msg)
-        burst = self._burst_for(msg.step)
+    def _on_sensors(self, view, now: float) -> None:
+        m = measurement_from_view(view)
+        burst = self._burst_for(m.step)
         with self.lock:
             u = self.core.step(m, burst)
             self.last_measurement = m
         if u is not None and m.usable:
             self._last_sensor_wall = now
-        self.last_step, self.last_time_ns = msg.step, msg.time_ns
+        self.last_step, self.last_time_ns = m.step, m.time_ns
         if u is not None:
-            publish_message(self.bus, self.keys, command_message(msg.step, msg.time_ns, u),
-                            delivery=Delivery.LOCKSTEP)
+            self.bus.publish(self.keys.actuator_cmd, command_payload(m.step, m.time_ns, u),
+                             delivery=Delivery.LOCKSTEP)
 
     def _service_learning(self) -> None:
         with self.lock:

@@ -31,7 +31,17 @@ Command line: ``python -m hfa_bus router | doc | c-header``.
 """
 
 from hfa_bus.channel import MessageQueue, publish_message, subscribe_messages
-from hfa_bus.codec import DecodeError, DecodeReason, DropCounter, EncodeError, decode, encode
+from hfa_bus.codec import (
+    DecodeError,
+    DecodeReason,
+    DropCounter,
+    EncodeError,
+    FloatView,
+    decode,
+    decode_floats,
+    encode,
+    encode_floats,
+)
 from hfa_bus.keys import InvalidVehicleName, Keys
 from hfa_bus.memory import MemoryBus, MemoryNetwork
 from hfa_bus.messages import (
@@ -72,5 +82,6 @@ __all__ = [
     "MemoryNetwork", "MessageQueue", "PlantModel", "PlantStatus", "SensorValid", "Sensors",
     "SensorBurst", "SimAction", "SimControl", "SyncMode", "WatchdogState", "ZenohBus",
     "ZenohConfig",
-    "decode", "encode", "open_with_retry", "publish_message", "subscribe_messages",
+    "FloatView", "decode", "decode_floats", "encode", "encode_floats", "open_with_retry",
+    "publish_message", "subscribe_messages",
 ]

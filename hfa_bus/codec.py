@@ -24,6 +24,8 @@ import time
 from collections.abc import Callable
 from typing import Any, NamedTuple, TypeVar
 
+import numpy as np
+
 from hfa_bus.messages import (
     HEADER_SIZE,
     LAYOUT_MAJOR,
@@ -185,6 +187,87 @@ def decode(data: bytes | bytearray | memoryview, expected: type[T] | None = None
     return layout.spec.cls(*values[3:])
 
 
+class FloatView(NamedTuple):
+    """A message decoded by :func:`decode_floats`: header, the fields before the float64 run
+    (enums as members), and the run itself as a read-only float64 array."""
+
+    header: Header
+    head: tuple
+    floats: Any  # numpy.ndarray, shape (n,)
+
+
+class _FloatLayout:
+    """The body of a message split into leading fields and its trailing run of float64."""
+
+    def __init__(self, layout: _Layout) -> None:
+        chars = "".join(f.struct_char for f in layout.spec.body)
+        self.n_floats = len(chars) - len(chars.rstrip("d"))
+        self.n_head = len(chars) - self.n_floats
+        self.head = struct.Struct("<4sHHQq" + chars[:self.n_head])
+        self.layout = layout
+        self.enums = layout.enums  # enum fields are never float64: all in the head
+
+
+_FLOAT_LAYOUTS: dict[type, _FloatLayout] = {}
+_F8 = np.dtype("<f8")
+
+
+def _float_layout(cls: type) -> _FloatLayout:
+    fl = _FLOAT_LAYOUTS.get(cls)
+    if fl is None:
+        layout = _BY_CLASS.get(cls)
+        if layout is None:
+            raise KeyError(f"{cls.__name__} is not a bus message")
+        fl = _FLOAT_LAYOUTS[cls] = _FloatLayout(layout)
+    return fl
+
+
+def encode_floats(cls: type, step: int, time_ns: int, head: tuple, floats) -> bytes:
+    """The wire bytes of a ``cls`` message from its leading body fields ``head`` and its
+    trailing float64 fields as one array: byte for byte what :func:`encode` gives for the
+    same values, without building the message object (the plant's per-step messages)."""
+    fl = _FLOAT_LAYOUTS.get(cls) or _float_layout(cls)
+    arr = floats if type(floats) is np.ndarray and floats.dtype == _F8 else np.asarray(
+        floats, dtype=_F8)
+    if arr.size != fl.n_floats or len(head) != fl.n_head:
+        raise EncodeError(f"{cls.__name__}: {len(head)} + {arr.size} values, expected "
+                          f"{fl.n_head} + {fl.n_floats}")
+    try:
+        return fl.head.pack(MAGIC, LAYOUT_VERSION, fl.layout.spec.type_id, step, time_ns,
+                            *head) + arr.tobytes()
+    except struct.error as exc:
+        raise EncodeError(f"{cls.__name__}: {exc}") from exc
+
+
+def decode_floats(data: bytes | bytearray | memoryview, cls: type) -> FloatView:
+    """Decode a ``cls`` payload with the checks of :func:`decode`, returning its trailing
+    float64 fields as an array instead of a message object (the autopilot's per-step
+    sensor messages). Raises :class:`DecodeError` exactly where :func:`decode` would."""
+    fl = _FLOAT_LAYOUTS.get(cls) or _float_layout(cls)
+    header = decode_header(data)
+    if header.type_id != fl.layout.spec.type_id:
+        if header.type_id not in _BY_TYPE:
+            raise DecodeError(DecodeReason.UNKNOWN_TYPE, f"type id {header.type_id}")
+        raise DecodeError(DecodeReason.WRONG_TYPE,
+                          f"{_BY_TYPE[header.type_id].spec.name}, expected {cls.__name__}")
+    size = fl.layout.struct.size
+    newer_minor = header.version % 256 > LAYOUT_MINOR
+    if len(data) != size and not (newer_minor and len(data) > size):
+        raise DecodeError(DecodeReason.BAD_LENGTH,
+                          f"{fl.layout.spec.name} is {size} bytes, got {len(data)}")
+    values = fl.head.unpack_from(data)
+    if fl.enums:
+        values = list(values)
+        for i, to_member in fl.enums:
+            try:
+                values[i] = to_member(values[i])
+            except ValueError as exc:
+                raise DecodeError(DecodeReason.BAD_ENUM,
+                                  f"{fl.layout.spec.fields[i - 3].name}={values[i]}") from exc
+    floats = np.frombuffer(data, dtype="<f8", count=fl.n_floats, offset=fl.head.size)
+    return FloatView(header, tuple(values[5:]), floats)
+
+
 class DropCounter:
     """Decode without ever raising: count rejected payloads per reason and log them.
 
@@ -217,6 +300,17 @@ class DropCounter:
         self._suppressed = 0
         self.accepted = 0
         """Payloads decoded successfully."""
+
+    def decode_floats(self, data: Any, cls: type) -> FloatView | None:
+        """``decode_floats(data, cls)``, or ``None`` (counted and logged) if rejected."""
+        try:
+            return decode_floats(data, cls)
+        except DecodeError as exc:
+            self.count(exc.reason, exc.detail)
+            return None
+        except Exception as exc:  # noqa: BLE001 - a receive loop must never die on a payload
+            self.count(DecodeReason.INTERNAL, repr(exc))
+            return None
 
     def decode(self, data: Any, expected: type[T] | None = None) -> T | None:
         """``decode(data, expected)``, or ``None`` (counted and logged) if rejected."""

@@ -165,7 +165,7 @@ class ZenohBus(Bus):
             if pub is None:
                 if delivery is Delivery.LOCKSTEP:
                     pub = self.session.declare_publisher(
-                        key, congestion_control=zenoh.CongestionControl.BLOCK,
+                        key, congestion_control=zenoh.CongestionControl.BLOCK, express=True,
                         reliability=zenoh.Reliability.RELIABLE)
                 else:
                     pub = self.session.declare_publisher(

@@ -18,6 +18,7 @@ from hfa_bus import (
     MeasurementMode,
     SensorBurst,
     Sensors,
+    encode_floats,
 )
 from hfa_bus.messages import ACTUATOR_FIELDS, BURST_MAX_SAMPLES, STATE_DERIVATIVE_FIELDS
 from hfa_bus.units import FT_TO_M, LBF_TO_N
@@ -26,31 +27,63 @@ STATE_TO_SI = np.array([FT_TO_M, 1.0, FT_TO_M, 1.0, 1.0, 1.0, 1.0])
 """Elementwise factor from the imperial state (and its derivative) to SI."""
 INPUT_TO_SI = np.array([LBF_TO_N, 1.0, 1.0, 1.0, 1.0])
 """Elementwise factor from the imperial input (and its rate) to SI."""
+_INPUT_TO_SI_2 = np.concatenate([INPUT_TO_SI, INPUT_TO_SI])
+
+
+def sensors_fields(mode: MeasurementMode, x, x_dot, u, u_rate) -> tuple[tuple, np.ndarray]:
+    """``(leading fields, float64 fields)`` of a ``Sensors`` message from imperial signals;
+    output-only mode sends NaN but V and V'."""
+    f = np.empty(24)
+    f[0:7] = x
+    f[7:14] = x_dot
+    f[0:7] *= STATE_TO_SI
+    f[7:14] *= STATE_TO_SI
+    if mode is MeasurementMode.OUTPUT_ONLY:
+        f[1:7] = np.nan
+        f[8:14] = np.nan
+        valid = OUTPUT_ONLY_VALID
+    else:
+        valid = FULL_STATE_VALID
+    f[14:19] = u
+    f[19:24] = u_rate
+    f[14:24] *= _INPUT_TO_SI_2
+    return (mode, valid), f
 
 
 def sensors_message(step: int, time_ns: int, mode: MeasurementMode, x, x_dot, u, u_rate
                     ) -> Sensors:
-    """A ``Sensors`` message from imperial signals; output-only mode sends NaN but V."""
-    xs = np.asarray(x, dtype=float) * STATE_TO_SI
-    xd = np.asarray(x_dot, dtype=float) * STATE_TO_SI
-    if mode is MeasurementMode.OUTPUT_ONLY:
-        xs[1:] = np.nan
-        xd[1:] = np.nan
-        valid = OUTPUT_ONLY_VALID
-    else:
-        valid = FULL_STATE_VALID
-    us = np.asarray(u, dtype=float) * INPUT_TO_SI
-    ur = np.asarray(u_rate, dtype=float) * INPUT_TO_SI
-    return Sensors(step, time_ns, mode, valid, *map(float, xs), *map(float, xd),
-                   *map(float, us), *map(float, ur))
+    """A ``Sensors`` message from imperial signals; output-only mode sends NaN but V, V'."""
+    head, f = sensors_fields(mode, x, x_dot, u, u_rate)
+    return Sensors(step, time_ns, *head, *f.tolist())
+
+
+def sensors_payload(step: int, time_ns: int, mode: MeasurementMode, x, x_dot, u, u_rate
+                    ) -> bytes:
+    """The wire bytes of ``sensors_message(...)`` (the per-step path: no message object)."""
+    head, f = sensors_fields(mode, x, x_dot, u, u_rate)
+    return encode_floats(Sensors, step, time_ns, (int(head[0]), int(head[1])), f)
+
+
+def ground_truth_fields(x, x_dot, u) -> np.ndarray:
+    """The float64 fields of a ``GroundTruth`` message (full, noiseless state; SI)."""
+    f = np.empty(19)
+    f[0:7] = x
+    f[7:14] = x_dot
+    f[0:7] *= STATE_TO_SI
+    f[7:14] *= STATE_TO_SI
+    f[14:19] = u
+    f[14:19] *= INPUT_TO_SI
+    return f
 
 
 def ground_truth_message(step: int, time_ns: int, x, x_dot, u) -> GroundTruth:
     """A ``GroundTruth`` message (always the full, noiseless state) from imperial signals."""
-    xs = np.asarray(x, dtype=float) * STATE_TO_SI
-    xd = np.asarray(x_dot, dtype=float) * STATE_TO_SI
-    us = np.asarray(u, dtype=float) * INPUT_TO_SI
-    return GroundTruth(step, time_ns, *map(float, xs), *map(float, xd), *map(float, us))
+    return GroundTruth(step, time_ns, *ground_truth_fields(x, x_dot, u).tolist())
+
+
+def ground_truth_payload(step: int, time_ns: int, x, x_dot, u) -> bytes:
+    """The wire bytes of ``ground_truth_message(...)``."""
+    return encode_floats(GroundTruth, step, time_ns, (), ground_truth_fields(x, x_dot, u))
 
 
 def command_to_imperial(cmd: ActuatorCommand) -> np.ndarray:
@@ -59,15 +92,10 @@ def command_to_imperial(cmd: ActuatorCommand) -> np.ndarray:
 
 
 
-def burst_message(step: int, time_ns: int, mode: MeasurementMode, substeps: np.ndarray,
-                  sample_period_ns: int) -> SensorBurst:
-    """A ``SensorBurst`` from the physics sub-steps (rows [x (7), x_dot (7)], imperial).
-
-    Output-only mode keeps the airspeed and its derivative (as ``Sensors`` does) and sends
-    NaN for the other derivatives; unused slots are NaN.
-    Built positionally (the field order is ``BURST_SIGNALS`` per slot): this runs every
-    sensor period.
-    """
+def burst_fields(mode: MeasurementMode, substeps: np.ndarray) -> tuple[int, np.ndarray]:
+    """``(n_samples, float64 fields)`` of a ``SensorBurst`` from the physics sub-steps (rows
+    [x (7), x_dot (7)], imperial). Output-only mode keeps the airspeed and its derivative (as
+    ``Sensors`` does) and sends NaN for the other derivatives; unused slots are NaN."""
     n = min(len(substeps), BURST_MAX_SAMPLES)
     slots = np.full((BURST_MAX_SAMPLES, 1 + len(STATE_DERIVATIVE_FIELDS)), np.nan)
     if n:
@@ -77,4 +105,18 @@ def burst_message(step: int, time_ns: int, mode: MeasurementMode, substeps: np.n
             slots[:n, 1] = rows[:, 7] * STATE_TO_SI[0]
         else:
             slots[:n, 1:] = rows[:, 7:] * STATE_TO_SI
-    return SensorBurst(step, time_ns, n, sample_period_ns, *slots.ravel().tolist())
+    return n, slots.ravel()
+
+
+def burst_message(step: int, time_ns: int, mode: MeasurementMode, substeps: np.ndarray,
+                  sample_period_ns: int) -> SensorBurst:
+    """A ``SensorBurst`` from the physics sub-steps (see ``burst_fields``)."""
+    n, f = burst_fields(mode, substeps)
+    return SensorBurst(step, time_ns, n, sample_period_ns, *f.tolist())
+
+
+def burst_payload(step: int, time_ns: int, mode: MeasurementMode, substeps: np.ndarray,
+                  sample_period_ns: int) -> bytes:
+    """The wire bytes of ``burst_message(...)`` (the per-step path: no message object)."""
+    n, f = burst_fields(mode, substeps)
+    return encode_floats(SensorBurst, step, time_ns, (n, int(sample_period_ns)), f)

@@ -33,9 +33,12 @@ from hfa_bus.messages import ACTUATOR_WATCHDOG_S, DEFAULT_LOCKSTEP_TIMEOUT_S
 from hfa_bus.units import M_TO_FT
 from plant_sim.boundary import (
     burst_message,
+    burst_payload,
     command_to_imperial,
     ground_truth_message,
+    ground_truth_payload,
     sensors_message,
+    sensors_payload,
 )
 from plant_sim.linearize import design_model
 from plant_sim.params import DEFAULT_PARAMS, Variant
@@ -205,33 +208,49 @@ class PlantCore:
                          c.noise_angle_rad, c.noise_rate_rad_s, c.noise_angle_rad,
                          c.noise_rate_rad_s])
 
-    def sensors(self) -> Sensors:
-        """The measured signals of the current step (noise added if configured)."""
+    def _measured(self) -> tuple:
         x, x_dot = self.sim.x, self.sim.x_dot
-        c = self.config
         std = self._noise_std()
         if std is not None:
             x = x + std * self._rng.standard_normal(7)
             x_dot = x_dot + std * self._rng.standard_normal(7)
-        return sensors_message(self.step, self.time_ns, c.measurement, x, x_dot,
-                               self.sim.u, self.sim.u_rate)
+        return (self.step, self.time_ns, self.config.measurement, x, x_dot, self.sim.u,
+                self.sim.u_rate)
 
-    def burst(self) -> SensorBurst:
-        """The physics sub-samples of the period that ended at this step (none at step 0).
+    def sensors(self) -> Sensors:
+        """The measured signals of the current step (noise added if configured)."""
+        return sensors_message(*self._measured())
 
-        Noise, if configured, is added as for ``sensors``, independently per sub-sample.
-        """
+    def sensors_payload(self) -> bytes:
+        """``encode(self.sensors())`` without the message object (the service's path)."""
+        return sensors_payload(*self._measured())
+
+    def _substeps(self) -> tuple:
         sub = self.sim.substeps.copy()
         c = self.config
         std = self._noise_std()
         if len(sub) and std is not None:
             sub[:, :7] += std * self._rng.standard_normal(sub[:, :7].shape)
             sub[:, 7:] += std * self._rng.standard_normal(sub[:, 7:].shape)
-        return burst_message(self.step, self.time_ns, c.measurement, sub,
-                             round(c.physics_step_s * 1e9))
+        return self.step, self.time_ns, c.measurement, sub, round(c.physics_step_s * 1e9)
+
+    def burst(self) -> SensorBurst:
+        """The physics sub-samples of the period that ended at this step (none at step 0).
+
+        Noise, if configured, is added as for ``sensors``, independently per sub-sample.
+        """
+        return burst_message(*self._substeps())
+
+    def burst_payload(self) -> bytes:
+        """``encode(self.burst())`` without the message object (the service's path)."""
+        return burst_payload(*self._substeps())
 
     def ground_truth(self) -> GroundTruth:
         return ground_truth_message(self.step, self.time_ns, self.sim.x, self.sim.x_dot,
+                                    self.sim.u)
+
+    def ground_truth_payload(self) -> bytes:
+        return ground_truth_payload(self.step, self.time_ns, self.sim.x, self.sim.x_dot,
                                     self.sim.u)
 
     def status(self) -> PlantStatus:

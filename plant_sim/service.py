@@ -88,9 +88,16 @@ class PlantService:
     # -- publishing -------------------------------------------------------------------
     def _publish_step(self) -> None:
         # The burst first: an autopilot answering Sensors at once then has its sub-samples.
-        publish_message(self.bus, self.keys, self.core.burst(), delivery=self._delivery)
-        publish_message(self.bus, self.keys, self.core.sensors(), delivery=self._delivery)
-        publish_message(self.bus, self.keys, self.core.ground_truth(), delivery=self._delivery)
+        # Payloads are built from arrays (codec.encode_floats): this is the per-step path.
+        self.bus.publish(self.keys.sensor_burst, self.core.burst_payload(),
+                         delivery=self._delivery)
+        self.bus.publish(self.keys.sensors, self.core.sensors_payload(),
+                         delivery=self._delivery)
+
+    def _publish_truth(self) -> None:
+        # After the sensors: in lockstep it goes out while the autopilot computes.
+        self.bus.publish(self.keys.ground_truth, self.core.ground_truth_payload(),
+                         delivery=self._delivery)
 
     def _publish_status(self, force: bool = False) -> None:
         now = self.clock()
@@ -168,6 +175,7 @@ class PlantService:
                 self.sleep(0.02)
                 continue
             self._publish_step()
+            self._publish_truth()
             cmd = self._wait_command(core.step, self.config.lockstep_timeout_s)
             if cmd is None:
                 if self._stop.is_set():
@@ -199,6 +207,7 @@ class PlantService:
                 core.advance()
                 steps += 1
                 self._publish_step()
+                self._publish_truth()
             self._publish_status()
             next_wall += self.config.sensor_period_s / core.speed_factor
             delay = next_wall - self.clock()

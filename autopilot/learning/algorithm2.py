@@ -114,15 +114,9 @@ class ParameterizationFilters:
     def _discrete(self, dt: float):
         if dt in self._cache:
             return self._cache[dt]
-        n = self.n
-        big = np.zeros((n + 2, n + 2))
-        big[:n, :n] = self.Af
-        big[:n, n] = self.b
-        big[n, n + 1] = 1.0 / dt
-        e = sla.expm(big * dt)
         if len(self._cache) > 8:
             self._cache.clear()
-        self._cache[dt] = e[:n, :n], e[:n, n], e[:n, n + 1]
+        self._cache[dt] = foh_discretization(self.Af, self.b, dt)
         return self._cache[dt]
 
     def step(self, u, y, dt: float) -> None:
@@ -154,34 +148,69 @@ class RateDrivenFilters:
     the nonlinear plant needs); the rates are measured near zero at full relative precision.
     On the nonlinear VFA through the autopilot's sampled loop this took Algorithm 2 from
     rejected (P_0 indefinite) to an accepted gain (measured, ``tests/unit/autopilot``).
+
+    The ``m + p`` channels are one ``(m + p, n)`` state advanced together (exact for inputs
+    linear over each step, like :class:`ParameterizationFilters`): it runs at every
+    physics sub-sample of the control loop.
     """
 
     def __init__(self, n: int, m: int, p: int, pole_rad_s: float = DEFAULT_OBSERVER_POLE_RAD_S,
                  realization: str = "scaled_companion"):
-        self._bank = ParameterizationFilters(n, m, p, pole_rad_s, realization)
         self.n, self.m, self.p = n, m, p
-        self.Af, self.b = self._bank.Af, self._bank.b
+        self.Af, self.b = filter_realization(n, pole_rad_s, realization)
+        self.W = np.zeros((m + p, n))
+        self._s = np.zeros(m + p)
+        self._cache: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     @property
     def n_z_bar(self) -> int:
-        return self._bank.n_z_bar
+        return (self.m + self.p) * self.n + self.p
 
     def reset(self) -> None:
         """Signals at rest: ``w = zeta' = 0``."""
-        self._bank.reset(np.zeros(self.m), np.zeros(self.p), steady=False)
+        self.W[:] = 0.0
+        self._s[:] = 0.0
 
     def start_step(self, u_rate) -> None:
         """Hold ``u' = u_rate`` over the step that follows (a ramped actuator)."""
-        self._bank._u = np.array(u_rate, float).reshape(self.m)
+        self._s[:self.m] = u_rate
+
+    def _discrete(self, dt: float):
+        d = self._cache.get(dt)
+        if d is None:
+            phi, g0, g1 = foh_discretization(self.Af, self.b, dt)
+            d = self._cache[dt] = (phi.T.copy(), g0, g1)
+            if len(self._cache) > 8:
+                self._cache = {dt: d}
+        return d
 
     def step(self, u_rate, y_rate, dt: float) -> None:
         """Advance by ``dt`` to the new rates (linear in between)."""
-        self._bank.step(u_rate, y_rate, dt)
+        phi_t, g0, g1 = self._discrete(float(dt))
+        s_new = np.empty(self.m + self.p)
+        s_new[:self.m] = u_rate
+        s_new[self.m:] = y_rate
+        self.W = self.W @ phi_t + np.outer(self._s, g0) + np.outer(s_new - self._s, g1)
+        self._s = s_new
 
     def z_bar(self, error) -> np.ndarray:
         """``[zeta_u'; zeta_y'; e]`` (eq. (33)) from the filter states."""
-        return np.concatenate([self._bank.zeta_u.ravel(), self._bank.zeta_y.ravel(),
-                               np.atleast_1d(np.asarray(error, float))])
+        out = np.empty(self.n_z_bar)
+        out[:-self.p] = self.W.ravel()
+        out[-self.p:] = error
+        return out
+
+
+def foh_discretization(Af, b, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(Phi, g0, g1)`` with ``zeta(t + dt) = Phi zeta(t) + g0 s(t) + g1 (s(t + dt) - s(t))``
+    for ``zeta' = Af zeta + b s`` and ``s`` linear over the step (one matrix exponential)."""
+    n = Af.shape[0]
+    big = np.zeros((n + 2, n + 2))
+    big[:n, :n] = Af
+    big[:n, n] = b
+    big[n, n + 1] = 1.0 / dt
+    e = sla.expm(big * dt)
+    return e[:n, :n], e[:n, n], e[:n, n + 1]
 
 
 def z_bar_from_states(zeta_u, zeta_y, u, y, error, Af, b) -> np.ndarray:

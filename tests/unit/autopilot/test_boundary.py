@@ -6,8 +6,9 @@ import dataclasses
 import math
 
 import numpy as np
+import pytest
 
-from autopilot.boundary import burst_from_message, measurement_from_sensors
+from autopilot.boundary import burst_from_message, command_message, measurement_from_sensors
 from hfa_bus import MeasurementMode, SensorBurst, decode, encode
 from hfa_bus.messages import BURST_MAX_SAMPLES, burst_field
 from plant_sim.boundary import burst_message, sensors_message
@@ -42,3 +43,39 @@ def test_output_only_sensors_carry_airspeed_and_actuators_only():
     assert not m.full_state and m.usable
     assert math.isclose(m.airspeed_ft_s, 68.0) and np.all(np.isnan(m.x[1:]))
     np.testing.assert_allclose(m.u, np.ones(5))
+
+
+@pytest.mark.parametrize("mode", list(MeasurementMode))
+def test_per_step_payloads_equal_the_message_path(mode):
+    # The plant's payload builders and the autopilot's view decoders are the fast path of
+    # the same messages: same bytes, same imperial values.
+    from autopilot.boundary import burst_from_view, command_payload, measurement_from_view
+    from hfa_bus import ActuatorCommand, SensorBurst, Sensors, decode_floats
+    from plant_sim.boundary import (
+        burst_payload,
+        ground_truth_message,
+        ground_truth_payload,
+        sensors_payload,
+    )
+
+    rng = np.random.default_rng(11)
+    x, xd, u, ur = (rng.normal(size=k) for k in (7, 7, 5, 5))
+    x[0] += 68.0
+    args = (9, 90_000_000, mode, x, xd, u, ur)
+    assert sensors_payload(*args) == encode(sensors_message(*args))
+    a = measurement_from_sensors(sensors_message(*args))
+    b = measurement_from_view(decode_floats(sensors_payload(*args), Sensors))
+    for field in ("x", "x_dot", "u", "u_rate"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+    assert (a.step, a.time_ns, a.full_state, a.usable) == (b.step, b.time_ns, b.full_state,
+                                                           b.usable)
+    sub = rng.normal(size=(4, 14))
+    assert burst_payload(9, 0, mode, sub, 2_500_000) == encode(
+        burst_message(9, 0, mode, sub, 2_500_000))
+    bv = burst_from_view(decode_floats(burst_payload(9, 0, mode, sub, 2_500_000), SensorBurst))
+    bm = burst_from_message(burst_message(9, 0, mode, sub, 2_500_000))
+    np.testing.assert_array_equal(bv.x_dot, bm.x_dot)
+    np.testing.assert_array_equal(bv.airspeed_ft_s, bm.airspeed_ft_s)
+    assert ground_truth_payload(9, 0, x, xd, u) == encode(ground_truth_message(9, 0, x, xd, u))
+    assert command_payload(9, 0, u) == encode(command_message(9, 0, u))
+    assert decode(command_payload(9, 0, u), ActuatorCommand).step == 9

@@ -177,3 +177,40 @@ def test_status_counters_round_trip_at_uint64_extremes():
     back = decode(encode(msg))
     assert back.commands_applied == 2**64 - 1 and back.command_timeouts == 2**63
     assert back.model == 1 and back.watchdog == 2
+
+
+def test_float_fast_path_is_byte_for_byte_the_codec(msg_spec):
+    # encode_floats / decode_floats (the per-step path) derive from the same definitions.
+    import numpy as np
+
+    from hfa_bus import decode_floats, encode_floats
+
+    rng = random.Random(7 + msg_spec.type_id)
+    for _ in range(50):
+        msg = random_message(msg_spec, rng, specials=0.3)
+        body = [getattr(msg, f.name) for f in msg_spec.body]
+        n_floats = len(body) - next((i for i in range(len(body), 0, -1)
+                                     if not msg_spec.body[i - 1].is_float), 0)
+        head, floats = body[:len(body) - n_floats], np.array(body[len(body) - n_floats:])
+        head_wire = tuple(h if isinstance(h, float) else int(h) for h in head)
+        data = encode_floats(msg_spec.cls, msg.step, msg.time_ns, head_wire, floats)
+        assert data == encode(msg)
+        view = decode_floats(data, msg_spec.cls)
+        assert (view.header.step, view.header.time_ns) == (msg.step, msg.time_ns)
+        assert [struct.pack('<d', h) if isinstance(h, float) else h for h in view.head] == [
+            struct.pack('<d', h) if isinstance(h, float) else h for h in head]
+        assert view.floats.tobytes() == floats.tobytes()
+
+
+@pytest.mark.parametrize("reason", list(BAD_PAYLOADS), ids=lambda r: r.value)
+def test_float_fast_path_rejects_what_decode_rejects(reason):
+    from hfa_bus import decode_floats
+
+    data, expected = BAD_PAYLOADS[reason]
+    cls = expected or (SimControl if reason is DecodeReason.BAD_ENUM else ActuatorCommand)
+    with pytest.raises(DecodeError) as info:
+        decode_floats(data, cls)
+    assert info.value.reason is reason
+    counter = DropCounter("fast")
+    assert counter.decode_floats(data, cls) is None
+    assert counter.total == 1
