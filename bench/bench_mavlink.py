@@ -20,7 +20,6 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections import Counter
 from pathlib import Path
 
 from autopilot.mavlink.codec import mavlink, new_mavlink, pack, parse
@@ -190,8 +189,10 @@ def _mavsdk_param_download(plan: LinkPlan) -> float:
 
 
 def _rates(plan: LinkPlan, duration_s: float = 10.0) -> dict[str, float]:
+    """Stream rates from arrival times: (n - 1) / (last - first) per message type. Counting
+    over a window quantizes a 1 Hz stream to 10 % in 10 s (10 or 11 arrivals)."""
     c = _Client(205, listen_port=plan.udp[2].peer_port)
-    counts: Counter = Counter()
+    arrivals: dict[str, list[float]] = {}
     try:
         t_end = time.monotonic() + 1.0  # settle
         while time.monotonic() < t_end:
@@ -200,14 +201,15 @@ def _rates(plan: LinkPlan, duration_s: float = 10.0) -> dict[str, float]:
         t0 = time.monotonic()
         while time.monotonic() - t0 < duration_s:
             select.select([c.sock], [], [], 0.05)
+            now = time.monotonic()
             for m in c.read():
                 if m.get_type() == "NAMED_VALUE_FLOAT" and m.name != "AS_SP":
                     continue  # five names per send: count the send once
-                counts[m.get_type()] += 1
-        elapsed = time.monotonic() - t0
+                arrivals.setdefault(m.get_type(), []).append(now)
     finally:
         c.close()
-    return {k: v / elapsed for k, v in counts.items()}
+    return {k: (len(v) - 1) / (v[-1] - v[0]) for k, v in arrivals.items()
+            if len(v) > 2 and v[-1] > v[0]}
 
 
 def run() -> list[BenchRow]:
