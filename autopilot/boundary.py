@@ -33,6 +33,8 @@ from hfa_bus.units import LBF_TO_N, M_TO_FT
 
 _STATE_FROM_SI = np.array([M_TO_FT, 1.0, M_TO_FT, 1.0, 1.0, 1.0, 1.0])
 _INPUT_FROM_SI = np.array([1.0 / LBF_TO_N, 1.0, 1.0, 1.0, 1.0])
+_SENSORS_FROM_SI = np.concatenate([_STATE_FROM_SI, _STATE_FROM_SI, _INPUT_FROM_SI,
+                                   _INPUT_FROM_SI])
 DESIGN_STATE_IDX = (0, 1, 3, 4, 5, 6)
 """x_p = [V, alpha, theta, q, eta, eta_dot] within the 7-state vector (h dropped)."""
 DESIGN_INPUT_IDX = (2, 3)
@@ -96,10 +98,8 @@ def measurement_from_view(view: FloatView) -> Measurement:
 
 
 def _measurement(step: int, time_ns: int, mask: int, f: np.ndarray) -> Measurement:
-    x = f[0:7] * _STATE_FROM_SI
-    xd = f[7:14] * _STATE_FROM_SI
-    u = f[14:19] * _INPUT_FROM_SI
-    ur = f[19:24] * _INPUT_FROM_SI
+    g = f * _SENSORS_FROM_SI  # one multiply, then views (this runs every control step)
+    x, xd, u, ur = g[0:7], g[7:14], g[14:19], g[19:24]
     full = (mask & 0x7F) == 0x7F
     if not full:
         invalid = [i for i in range(7) if not mask & (1 << i)]

@@ -31,7 +31,6 @@ from hfa_bus import (
     Delivery,
     DropCounter,
     Keys,
-    MessageQueue,
     SensorBurst,
     Sensors,
     publish_message,
@@ -103,7 +102,10 @@ class AutopilotService:
         # Sensors message is answered on the thread that delivers it (no hand-off to the
         # loop thread: measured 55 us per step in lockstep); the loop keeps the timers.
         self.sensor_drops = DropCounter(self.keys.sensors)
-        self._bursts = MessageQueue(bus, self.keys.sensor_burst, SensorBurst, as_floats=True)
+        self.burst_drops = DropCounter(self.keys.sensor_burst)
+        self._burst_cv = threading.Condition()
+        self._burst_latest = None
+        self._bursts = bus.subscribe(self.keys.sensor_burst, self._on_burst_sample)
         self._sensors = bus.subscribe(self.keys.sensors, self._on_sensor_sample)
         self._token = bus.declare_liveliness(self.keys.alive_autopilot)
         self._plant_alive = False
@@ -210,25 +212,26 @@ class AutopilotService:
         learning interval and leaves Algorithm 2's filters with a coarser update, so the
         loop waits briefly for it once the plant has been seen sending bursts.
         """
-        found = None
-        for b in self._bursts.drain():
-            if b.header.step == step:
-                found = b
-        deadline = self.clock() + BURST_WAIT_S
-        while found is None and self._bursts_seen:
-            remaining = deadline - self.clock()
-            if remaining <= 0:
+        with self._burst_cv:
+            b = self._burst_latest
+            if (b is None or b.header.step != step) and self._bursts_seen:
+                self._burst_cv.wait_for(
+                    lambda: (self._burst_latest is not None
+                             and self._burst_latest.header.step >= step), BURST_WAIT_S)
+                b = self._burst_latest
+        if b is None or b.header.step != step:
+            if self._bursts_seen:
                 self.bursts_missed += 1
-                break
-            b = self._bursts.get(timeout=remaining)
-            if b is not None and b.header.step == step:
-                found = b
-            elif b is not None and b.header.step > step:
-                break  # the plant moved on (should not happen before our command)
-        if found is not None:
-            self._bursts_seen = True
-            return burst_from_view(found)
-        return None
+            return None
+        self._bursts_seen = True
+        return burst_from_view(b)
+
+    def _on_burst_sample(self, _key: str, payload: bytes) -> None:
+        view = self.burst_drops.decode_floats(payload, SensorBurst)
+        if view is not None:
+            with self._burst_cv:
+                self._burst_latest = view  # only the newest matters: one per step
+                self._burst_cv.notify_all()
 
     def _on_sensors(self, view, now: float) -> None:
         m = measurement_from_view(view)

@@ -158,6 +158,8 @@ class MemoryNetwork:
 class MemoryBus(Bus):
     """One participant on a :class:`MemoryNetwork` (create it with ``network.bus()``)."""
 
+    synchronous = True
+
     def __init__(self, network: MemoryNetwork | None = None, *,
                  delivery: Delivery = Delivery.LOCKSTEP) -> None:
         super().__init__()
@@ -173,6 +175,10 @@ class MemoryBus(Bus):
     def publish(self, key: str, payload: bytes, *, delivery: Delivery | None = None) -> None:
         self._check_open()
         self.network._publish(key, bytes(payload))
+
+    def has_subscribers(self, key: str) -> bool:
+        with self.network._lock:
+            return any(key_matches(sub.pattern, key) for sub in self.network._subs)
 
     def subscribe(self, key: str, callback: SampleCallback) -> Handle:
         self._check_open()

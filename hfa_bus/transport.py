@@ -68,6 +68,10 @@ class Bus(abc.ABC):
         ``*`` (one chunk) and ``**`` (any number of chunks).
     """
 
+    synchronous = False
+    """True when ``publish`` runs the subscribers' callbacks before it returns (in-memory):
+    a callback that publishes then nests inside the publisher's call."""
+
     def __init__(self) -> None:
         self._err_lock = threading.Lock()
         self.callback_errors = 0
@@ -76,6 +80,11 @@ class Bus(abc.ABC):
     @abc.abstractmethod
     def publish(self, key: str, payload: bytes, *, delivery: Delivery | None = None) -> None:
         """Send ``payload`` on ``key`` (``delivery`` defaults to the bus's own)."""
+
+    def has_subscribers(self, key: str) -> bool:
+        """Whether anybody subscribes to ``key`` now (a publisher may then skip building a
+        sample nobody reads). Buses that cannot tell answer True."""
+        return True
 
     @abc.abstractmethod
     def subscribe(self, key: str, callback: SampleCallback) -> Handle:

@@ -160,6 +160,9 @@ class ZenohBus(Bus):
         return cls(session, delivery=delivery)
 
     def _publisher(self, key: str, delivery: Delivery) -> zenoh.Publisher:
+        pub = self._publishers.get((key, delivery))  # the per-step path: no lock once made
+        if pub is not None:
+            return pub
         with self._lock:
             pub = self._publishers.get((key, delivery))
             if pub is None:
@@ -178,6 +181,15 @@ class ZenohBus(Bus):
         if self._closed:
             raise RuntimeError("bus is closed")
         self._publisher(key, delivery or self.delivery).put(payload)
+
+    def has_subscribers(self, key: str) -> bool:
+        """From the (lockstep) publisher's matching status: local and remote subscribers."""
+        if self._closed:
+            return False
+        try:
+            return bool(self._publisher(key, self.delivery).matching_status.matching)
+        except zenoh.ZError:
+            return True
 
     def subscribe(self, key: str, callback: SampleCallback) -> Handle:
         guarded = self._guarded(callback)

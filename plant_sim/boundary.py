@@ -91,6 +91,12 @@ def command_to_imperial(cmd: ActuatorCommand) -> np.ndarray:
     return np.array([getattr(cmd, f) for f in ACTUATOR_FIELDS]) / INPUT_TO_SI
 
 
+def command_floats_to_imperial(floats) -> np.ndarray:
+    """``command_to_imperial`` for the float64 fields of a command payload (``decode_floats``:
+    the fields are ACTUATOR_FIELDS in order)."""
+    return np.asarray(floats, dtype=float) / INPUT_TO_SI
+
+
 
 def burst_fields(mode: MeasurementMode, substeps: np.ndarray) -> tuple[int, np.ndarray]:
     """``(n_samples, float64 fields)`` of a ``SensorBurst`` from the physics sub-steps (rows

@@ -156,10 +156,14 @@ class PlantCore:
 
         Non-finite commands are refused (counted as dropped); the previous command holds.
         """
-        if cmd.step < self.step:
+        return self.apply_command_imperial(cmd.step, command_to_imperial(cmd))
+
+    def apply_command_imperial(self, step: int, u) -> bool:
+        """``apply_command`` for a command already converted to imperial ``u``."""
+        if step < self.step:
             self.commands_late += 1
             return False
-        if not self.sim.set_command(command_to_imperial(cmd)):
+        if not self.sim.set_command(u):
             self.rejected_nonfinite += 1
             return False
         self.commands_applied += 1

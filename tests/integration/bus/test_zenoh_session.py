@@ -70,3 +70,18 @@ def test_closed_subscription_stops_delivery_and_closing_twice_is_harmless():
     bus.close()
     with pytest.raises(RuntimeError, match="closed"):
         bus.publish(K.sensors, b"3")
+
+
+def test_has_subscribers_reports_the_publishers_matching_status():
+    with ZenohBus.open(ZenohConfig()) as bus:
+        assert not bus.has_subscribers(K.ground_truth)
+        h = bus.subscribe(K.ground_truth, lambda _k, _p: None)
+        deadline = time.monotonic() + 5.0
+        while not bus.has_subscribers(K.ground_truth) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert bus.has_subscribers(K.ground_truth)
+        h.close()
+        deadline = time.monotonic() + 5.0
+        while bus.has_subscribers(K.ground_truth) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert not bus.has_subscribers(K.ground_truth)

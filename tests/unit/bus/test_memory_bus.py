@@ -141,3 +141,31 @@ def test_unsupported_patterns_are_refused_at_subscription(pattern):
         bus.subscribe(pattern, lambda k, p: None)
     with pytest.raises(ValueError, match="unsupported key expression"):
         bus.watch_liveliness(pattern, lambda k, a: None)
+
+
+def test_has_subscribers_follows_subscriptions_and_wildcards():
+    net = MemoryNetwork()
+    pub, sub = net.bus(), net.bus()
+    assert not pub.has_subscribers(K.ground_truth)
+    h = sub.subscribe(K.prefix + "/*", lambda _k, _p: None)  # @v1 chunks match no "**"
+    assert pub.has_subscribers(K.ground_truth)
+    h.close()
+    assert not pub.has_subscribers(K.ground_truth)
+
+
+def test_the_plant_builds_ground_truth_only_while_somebody_listens():
+    from hfa_bus import GroundTruth, SyncMode
+    from plant_sim.core import PlantConfig
+    from plant_sim.service import TRUTH_CHECK_PERIOD_S, PlantService
+
+    net = MemoryNetwork()
+    now = [0.0]
+    plant = PlantService(net.bus(), PlantConfig(sync=SyncMode.REALTIME, speed_factor=1000.0),
+                         clock=lambda: now[0], sleep=lambda s: now.__setitem__(0, now[0] + s))
+    plant.run(max_steps=3)
+    truths = MessageQueue(net.bus(), K.ground_truth, GroundTruth)
+    now[0] += TRUTH_CHECK_PERIOD_S
+    plant.run(max_steps=3)
+    got = truths.drain()
+    assert len(got) == 3 and got[-1].step == plant.core.step
+    plant.close()
