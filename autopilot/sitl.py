@@ -3,7 +3,8 @@
 Starts the plant as its own process (``python -m plant_sim run``, real time,
 listening for zenoh on 127.0.0.1), runs the autopilot in this process
 connected to it, with MAVLink on the default links, and prints how to connect
-ground-station tools. Ctrl-C stops both (the plant by its PID).
+ground-station tools. Ctrl-C stops both (the plant by its PID); if this process is
+killed outright, the plant gets SIGTERM from the kernel (Linux).
 """
 
 from __future__ import annotations
@@ -21,6 +22,18 @@ HFA SITL is running (vehicle {vehicle}, algorithm {algorithm}). Connect with:
 Ctrl-C to stop."""
 
 
+def _die_with_parent() -> None:
+    """In the plant child: SIGTERM when this process dies, even by SIGKILL (Linux
+    PR_SET_PDEATHSIG). Without it a killed emulator left its plant running (seen once)."""
+    import ctypes
+    import signal
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
 def run_sitl(args, serve) -> int:
     from hfa_bus import ZenohConfig
 
@@ -31,7 +44,8 @@ def run_sitl(args, serve) -> int:
     plant_cmd = [sys.executable, "-m", "plant_sim", "run", "--vehicle", args.vehicle,
                  "--sync", "realtime", "--measurement", measurement, "--speed", str(args.speed),
                  "--listen", endpoint]
-    plant = subprocess.Popen(plant_cmd)
+    plant = subprocess.Popen(plant_cmd, preexec_fn=_die_with_parent
+                             if sys.platform.startswith("linux") else None)
     print(CONNECT_HELP.format(vehicle=args.vehicle, algorithm=algorithm,
                               tcp=5760 + 10 * args.instance), flush=True)
     try:

@@ -9,6 +9,7 @@ converts units.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from hfa_bus import (
     FULL_STATE_VALID,
@@ -27,27 +28,31 @@ STATE_TO_SI = np.array([FT_TO_M, 1.0, FT_TO_M, 1.0, 1.0, 1.0, 1.0])
 """Elementwise factor from the imperial state (and its derivative) to SI."""
 INPUT_TO_SI = np.array([LBF_TO_N, 1.0, 1.0, 1.0, 1.0])
 """Elementwise factor from the imperial input (and its rate) to SI."""
-_INPUT_TO_SI_2 = np.concatenate([INPUT_TO_SI, INPUT_TO_SI])
+
+
+@njit(cache=True)
+def _fill_sensors(f, x, x_dot, u, u_rate, state_si, input_si, output_only):
+    for i in range(7):
+        f[i] = x[i] * state_si[i]
+        f[7 + i] = x_dot[i] * state_si[i]
+    if output_only:
+        for i in range(1, 7):
+            f[i] = np.nan
+            f[7 + i] = np.nan
+    for i in range(5):
+        f[14 + i] = u[i] * input_si[i]
+        f[19 + i] = u_rate[i] * input_si[i]
 
 
 def sensors_fields(mode: MeasurementMode, x, x_dot, u, u_rate) -> tuple[tuple, np.ndarray]:
     """``(leading fields, float64 fields)`` of a ``Sensors`` message from imperial signals;
-    output-only mode sends NaN but V and V'."""
+    output-only mode sends NaN but V and V'. (Compiled: it runs every sensor period.)"""
     f = np.empty(24)
-    f[0:7] = x
-    f[7:14] = x_dot
-    f[0:7] *= STATE_TO_SI
-    f[7:14] *= STATE_TO_SI
-    if mode is MeasurementMode.OUTPUT_ONLY:
-        f[1:7] = np.nan
-        f[8:14] = np.nan
-        valid = OUTPUT_ONLY_VALID
-    else:
-        valid = FULL_STATE_VALID
-    f[14:19] = u
-    f[19:24] = u_rate
-    f[14:24] *= _INPUT_TO_SI_2
-    return (mode, valid), f
+    output_only = mode is MeasurementMode.OUTPUT_ONLY
+    _fill_sensors(f, np.asarray(x, dtype=np.float64), np.asarray(x_dot, dtype=np.float64),
+                  np.asarray(u, dtype=np.float64), np.asarray(u_rate, dtype=np.float64),
+                  STATE_TO_SI, INPUT_TO_SI, output_only)
+    return (mode, OUTPUT_ONLY_VALID if output_only else FULL_STATE_VALID), f
 
 
 def sensors_message(step: int, time_ns: int, mode: MeasurementMode, x, x_dot, u, u_rate
@@ -98,19 +103,30 @@ def command_floats_to_imperial(floats) -> np.ndarray:
 
 
 
+@njit(cache=True)
+def _fill_burst(slots, rows, state_si, output_only):
+    width = slots.shape[1]
+    for j in range(slots.shape[0]):
+        for k in range(width):
+            slots[j, k] = np.nan
+    for j in range(rows.shape[0]):
+        slots[j, 0] = rows[j, 0] * state_si[0]
+        if output_only:
+            slots[j, 1] = rows[j, 7] * state_si[0]
+        else:
+            for k in range(7):
+                slots[j, 1 + k] = rows[j, 7 + k] * state_si[k]
+
+
 def burst_fields(mode: MeasurementMode, substeps: np.ndarray) -> tuple[int, np.ndarray]:
     """``(n_samples, float64 fields)`` of a ``SensorBurst`` from the physics sub-steps (rows
     [x (7), x_dot (7)], imperial). Output-only mode keeps the airspeed and its derivative (as
-    ``Sensors`` does) and sends NaN for the other derivatives; unused slots are NaN."""
+    ``Sensors`` does) and sends NaN for the other derivatives; unused slots are NaN.
+    (Compiled: it runs every sensor period.)"""
     n = min(len(substeps), BURST_MAX_SAMPLES)
-    slots = np.full((BURST_MAX_SAMPLES, 1 + len(STATE_DERIVATIVE_FIELDS)), np.nan)
-    if n:
-        rows = substeps[len(substeps) - n:]
-        slots[:n, 0] = rows[:, 0] * FT_TO_M
-        if mode is MeasurementMode.OUTPUT_ONLY:
-            slots[:n, 1] = rows[:, 7] * STATE_TO_SI[0]
-        else:
-            slots[:n, 1:] = rows[:, 7:] * STATE_TO_SI
+    slots = np.empty((BURST_MAX_SAMPLES, 1 + len(STATE_DERIVATIVE_FIELDS)))
+    rows = np.ascontiguousarray(substeps[len(substeps) - n:], dtype=np.float64).reshape(n, 14)
+    _fill_burst(slots, rows, STATE_TO_SI, mode is MeasurementMode.OUTPUT_ONLY)
     return n, slots.ravel()
 
 
