@@ -39,6 +39,7 @@ from plant_sim.service import PlantService
 
 REPO = Path(__file__).resolve().parents[1]
 LOCKSTEP_STEPS = 3000  # 30 s of simulated time at 100 Hz
+LOCKSTEP_SEGMENTS = 5  # the figure is their median
 REALTIME_S = 10.0
 
 
@@ -74,9 +75,12 @@ def _stop(proc: subprocess.Popen) -> None:
         proc.wait()
 
 
-def lockstep_rtf_zenoh() -> float:
+def lockstep_rtf_zenoh(segments: int = LOCKSTEP_SEGMENTS) -> list[float]:
+    """Real-time factors of ``segments`` runs of LOCKSTEP_STEPS steps (one autopilot process,
+    one plant, after a warm-up): a shared 2-core machine moves single runs by +-10 %."""
     endpoint = f"tcp/127.0.0.1:{_free_port()}"
     keys = Keys("vfa1")
+    factors = []
     with tempfile.TemporaryDirectory() as state, ZenohBus.open(
             ZenohConfig(listen=(endpoint,))) as bus:
         proc = _start_autopilot(endpoint, state)
@@ -84,16 +88,17 @@ def lockstep_rtf_zenoh() -> float:
             _wait_autopilot(bus, keys)
             plant = PlantService(bus, PlantConfig(sync=SyncMode.LOCKSTEP))
             plant.run(max_steps=200)  # warm-up: JIT, first commands, discovery
-            t0 = time.perf_counter()
-            plant.run(max_steps=LOCKSTEP_STEPS)
-            wall = time.perf_counter() - t0
+            for _ in range(segments):
+                t0 = time.perf_counter()
+                plant.run(max_steps=LOCKSTEP_STEPS)
+                factors.append(LOCKSTEP_STEPS * 0.01 / (time.perf_counter() - t0))
             timeouts = plant.core.command_timeouts
             plant.close()
         finally:
             _stop(proc)
     if timeouts:
         raise RuntimeError(f"{timeouts} lockstep timeouts: the measurement is not valid")
-    return LOCKSTEP_STEPS * 0.01 / wall
+    return factors
 
 
 def lockstep_rtf_memory() -> float:
@@ -179,13 +184,17 @@ def tcp_round_trip_ms(n: int = 1000) -> float:
 def run() -> list[BenchRow]:
     sys.setswitchinterval(0.0005)  # as the service entry points do (the plant runs here)
     rtf_mem = lockstep_rtf_memory()
-    rtf_z = lockstep_rtf_zenoh()
+    segments = lockstep_rtf_zenoh()
+    rtf_z = statistics.median(segments)
     p50, p99, n = realtime_latency_ms()
     tcp = tcp_round_trip_ms()
     return [
         BenchRow("lockstep closed loop over zenoh, 100 Hz", rtf_z, "x RT",
                  "same loop, in-memory bus", rtf_mem, rtf_z / rtf_mem,
-                 goal=">= 20x real time", note="ratio = zenoh / in-memory (transport cost)"),
+                 goal=">= 20x real time",
+                 note=f"median of {len(segments)} runs of {LOCKSTEP_STEPS} steps (min "
+                      f"{min(segments):.1f}, max {max(segments):.1f}); ratio = zenoh / "
+                      "in-memory (transport cost)"),
         BenchRow("real-time sensor->command latency p50", p50, "ms", "raw TCP round trip",
                  tcp, p50 / tcp, goal="<= 1 ms", note=f"{n} steps; ratio = latency / TCP"),
         BenchRow("real-time sensor->command latency p99", p99, "ms", "raw TCP round trip",

@@ -193,9 +193,12 @@ class ZenohBus(Bus):
 
     def subscribe(self, key: str, callback: SampleCallback) -> Handle:
         guarded = self._guarded(callback)
-
-        def on_sample(sample: zenoh.Sample) -> None:
-            guarded(str(sample.key_expr), sample.payload.to_bytes())
+        if "*" not in key:  # an exact key: every sample is on it (saves ~2 us per sample)
+            def on_sample(sample: zenoh.Sample) -> None:
+                guarded(key, sample.payload.to_bytes())
+        else:
+            def on_sample(sample: zenoh.Sample) -> None:
+                guarded(str(sample.key_expr), sample.payload.to_bytes())
 
         return self._keep(self.session.declare_subscriber(key, on_sample))
 
