@@ -105,7 +105,10 @@ def _measurement(step: int, time_ns: int, mask: int, f: np.ndarray) -> Measureme
         invalid = [i for i in range(7) if not mask & (1 << i)]
         x[invalid] = np.nan
         xd[invalid] = np.nan
-    return Measurement(step, time_ns, full, x, xd, u, ur)
+    m = Measurement(step, time_ns, full, x, xd, u, ur)
+    if full:  # ``usable`` from the one array (it is read every control step)
+        m.__dict__["usable"] = bool(np.isfinite(g).all())
+    return m
 
 
 def command_message(step: int, time_ns: int, u) -> ActuatorCommand:

@@ -66,6 +66,14 @@ def clamp_command(cmd, lower, upper, out, saturated):
     return True
 
 
+@njit(cache=True)
+def ramp_slew(command, position, rate_limit, ramp_s, out):
+    """``out = min(rate_limit, |command - position| / ramp_s)``: the rate that reaches the
+    command in one ramp (compiled: it runs at every command)."""
+    for i in range(command.shape[0]):
+        out[i] = min(rate_limit[i], abs(command[i] - position[i]) / ramp_s)
+
+
 class Actuators:
     """Rate- and position-limited actuators (pure; time enters only as ``dt``)."""
 
@@ -108,8 +116,7 @@ class Actuators:
             self.rejected += 1
             return False
         if self.ramp_s is not None:
-            self.slew = np.minimum(self.rate_limit,
-                                   np.abs(self.command - self.position) / self.ramp_s)
+            ramp_slew(self.command, self.position, self.rate_limit, self.ramp_s, self.slew)
         return True
 
     def advance(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
