@@ -164,27 +164,43 @@ def decode(data: bytes | bytearray | memoryview, expected: type[T] | None = None
         With ``reason`` set; see the module docstring for the order of checks.
     """
     header = decode_header(data)
+    layout = _layout_for(header, expected)
+    _check_length(data, header, layout)
+    values = _with_members(layout.struct.unpack_from(data), layout)
+    return layout.spec.cls(*values[3:])
+
+
+def _layout_for(header: Header, expected: type | None) -> _Layout:
+    """The layout of ``header``'s type (UNKNOWN_TYPE / WRONG_TYPE otherwise)."""
     layout = _BY_TYPE.get(header.type_id)
     if layout is None:
         raise DecodeError(DecodeReason.UNKNOWN_TYPE, f"type id {header.type_id}")
     if expected is not None and layout.spec.cls is not expected:
         raise DecodeError(DecodeReason.WRONG_TYPE,
                           f"{layout.spec.name}, expected {expected.__name__}")
+    return layout
+
+
+def _check_length(data, header: Header, layout: _Layout) -> None:
     size = layout.struct.size
     newer_minor = header.version % 256 > LAYOUT_MINOR
     if len(data) != size and not (newer_minor and len(data) > size):
         raise DecodeError(DecodeReason.BAD_LENGTH,
                           f"{layout.spec.name} is {size} bytes, got {len(data)}")
-    values = layout.struct.unpack_from(data)
-    if layout.enums:
-        values = list(values)
-        for i, to_member in layout.enums:
-            try:
-                values[i] = to_member(values[i])
-            except ValueError as exc:
-                raise DecodeError(DecodeReason.BAD_ENUM,
-                                  f"{layout.spec.fields[i - 3].name}={values[i]}") from exc
-    return layout.spec.cls(*values[3:])
+
+
+def _with_members(values: tuple, layout: _Layout):
+    """Unpacked ``values`` with enum fields as members (BAD_ENUM if out of range)."""
+    if not layout.enums:
+        return values
+    values = list(values)
+    for i, to_member in layout.enums:
+        try:
+            values[i] = to_member(values[i])
+        except ValueError as exc:
+            raise DecodeError(DecodeReason.BAD_ENUM,
+                              f"{layout.spec.fields[i - 3].name}={values[i]}") from exc
+    return values
 
 
 class FloatView(NamedTuple):
@@ -245,25 +261,9 @@ def decode_floats(data: bytes | bytearray | memoryview, cls: type) -> FloatView:
     sensor messages). Raises :class:`DecodeError` exactly where :func:`decode` would."""
     fl = _FLOAT_LAYOUTS.get(cls) or _float_layout(cls)
     header = decode_header(data)
-    if header.type_id != fl.layout.spec.type_id:
-        if header.type_id not in _BY_TYPE:
-            raise DecodeError(DecodeReason.UNKNOWN_TYPE, f"type id {header.type_id}")
-        raise DecodeError(DecodeReason.WRONG_TYPE,
-                          f"{_BY_TYPE[header.type_id].spec.name}, expected {cls.__name__}")
-    size = fl.layout.struct.size
-    newer_minor = header.version % 256 > LAYOUT_MINOR
-    if len(data) != size and not (newer_minor and len(data) > size):
-        raise DecodeError(DecodeReason.BAD_LENGTH,
-                          f"{fl.layout.spec.name} is {size} bytes, got {len(data)}")
-    values = fl.head.unpack_from(data)
-    if fl.enums:
-        values = list(values)
-        for i, to_member in fl.enums:
-            try:
-                values[i] = to_member(values[i])
-            except ValueError as exc:
-                raise DecodeError(DecodeReason.BAD_ENUM,
-                                  f"{fl.layout.spec.fields[i - 3].name}={values[i]}") from exc
+    _layout_for(header, cls)
+    _check_length(data, header, fl.layout)
+    values = _with_members(fl.head.unpack_from(data), fl.layout)
     floats = np.frombuffer(data, dtype="<f8", count=fl.n_floats, offset=fl.head.size)
     return FloatView(header, tuple(values[5:]), floats)
 
@@ -303,19 +303,15 @@ class DropCounter:
 
     def decode_floats(self, data: Any, cls: type) -> FloatView | None:
         """``decode_floats(data, cls)``, or ``None`` (counted and logged) if rejected."""
-        try:
-            return decode_floats(data, cls)
-        except DecodeError as exc:
-            self.count(exc.reason, exc.detail)
-            return None
-        except Exception as exc:  # noqa: BLE001 - a receive loop must never die on a payload
-            self.count(DecodeReason.INTERNAL, repr(exc))
-            return None
+        return self._guarded(decode_floats, data, cls)
 
     def decode(self, data: Any, expected: type[T] | None = None) -> T | None:
         """``decode(data, expected)``, or ``None`` (counted and logged) if rejected."""
+        return self._guarded(decode, data, expected)
+
+    def _guarded(self, decoder: Callable[..., Any], data: Any, arg: Any) -> Any:
         try:
-            msg = decode(data, expected)
+            msg = decoder(data, arg)
         except DecodeError as exc:
             self.count(exc.reason, exc.detail)
             return None
