@@ -51,30 +51,16 @@ class MessageQueue(Generic[M]):
     >>> q = MessageQueue(bus, keys.actuator_cmd, ActuatorCommand)   # doctest: +SKIP
     >>> cmd = q.get(timeout=0.5)            # None if nothing arrived in 0.5 s
 
-    With ``as_floats=True`` the items are :class:`~hfa_bus.codec.FloatView` (header, leading
-    fields, float64 array) instead of message objects: for per-step streams.
-
     Attributes
     ----------
     drops
         The :class:`DropCounter` of rejected payloads.
     """
 
-    def __init__(self, bus: Bus, key: str, cls: type[M], drops: DropCounter | None = None,
-                 *, as_floats: bool = False) -> None:
+    def __init__(self, bus: Bus, key: str, cls: type[M], drops: DropCounter | None = None) -> None:
         self.drops = drops if drops is not None else DropCounter(key)
         self._queue: queue.SimpleQueue[M] = queue.SimpleQueue()
-        if as_floats:  # FloatView items (codec.decode_floats): no message object per sample
-            put, decode = self._queue.put, self.drops.decode_floats
-
-            def on_sample(_key: str, payload: bytes) -> None:
-                view = decode(payload, cls)
-                if view is not None:
-                    put(view)
-
-            self._handle = bus.subscribe(key, on_sample)
-        else:
-            self._handle = subscribe_messages(bus, key, cls, self._queue.put, self.drops)
+        self._handle = subscribe_messages(bus, key, cls, self._queue.put, self.drops)
 
     def get(self, timeout: float | None = None) -> M | None:
         """The oldest queued message, waiting up to ``timeout`` s (``None`` if none came)."""
