@@ -192,11 +192,7 @@ class AutopilotService:
                         self._emit(f"no sensors for {self.data_timeout_s:.1f} s: failsafe")
             self._service_learning()
             self._drain_events()
-            for hook in self.tick_hooks:
-                try:
-                    hook()
-                except Exception:  # a hook must never stop the control loop
-                    log.exception("tick hook failed")
+            self._run_tick_hooks()
             mode = self.core.modes.mode
             if now - self._last_status_wall >= STATUS_PERIOD_S or mode is not self._last_mode:
                 self._publish_status()
@@ -271,6 +267,16 @@ class AutopilotService:
             self._persist_episode(verdict, data, applied)
             if applied:
                 self._persist(verdict)
+            # Still under the lock: a ground station acked "done" must not read the
+            # parameter mirror (IRL_K_VALID, IRL_K*) from before the result.
+            self._run_tick_hooks()
+
+    def _run_tick_hooks(self) -> None:
+        for hook in self.tick_hooks:
+            try:
+                hook()
+            except Exception:  # a hook must never stop the control loop
+                log.exception("tick hook failed")
 
     def _persist(self, result) -> None:
         core = self.core
