@@ -35,8 +35,9 @@ _STATE_FROM_SI = np.array([M_TO_FT, 1.0, M_TO_FT, 1.0, 1.0, 1.0, 1.0])
 _INPUT_FROM_SI = np.array([1.0 / LBF_TO_N, 1.0, 1.0, 1.0, 1.0])
 _SENSORS_FROM_SI = np.concatenate([_STATE_FROM_SI, _STATE_FROM_SI, _INPUT_FROM_SI,
                                    _INPUT_FROM_SI])
-DESIGN_STATE_IDX = (0, 1, 3, 4, 5, 6)
-"""x_p = [V, alpha, theta, q, eta, eta_dot] within the 7-state vector (h dropped)."""
+LEARNER_STATE_IDX = (0, 1, 2, 3, 4, 5, 6)
+"""x_c = [V, alpha, h, theta, q, eta, eta_dot] within the 7-state vector: the paper's x_p
+with the altitude kept (``autopilot.core``)."""
 DESIGN_INPUT_IDX = (2, 3)
 """u_p = [delta_ao, delta_ec] within the 5 inputs."""
 
@@ -64,14 +65,6 @@ class Measurement:
     @property
     def airspeed_ft_s(self) -> float:
         return float(self.x[0])
-
-    @property
-    def x_p(self) -> np.ndarray:
-        return self.x[list(DESIGN_STATE_IDX)]
-
-    @property
-    def x_p_dot(self) -> np.ndarray:
-        return self.x_dot[list(DESIGN_STATE_IDX)]
 
     @cached_property
     def usable(self) -> bool:
@@ -125,7 +118,7 @@ def command_payload(step: int, time_ns: int, u) -> bytes:
 
 
 __all__ = ["Measurement", "measurement_from_sensors", "measurement_from_view", "command_message",
-           "command_payload", "DESIGN_STATE_IDX", "DESIGN_INPUT_IDX", "SensorValid"]
+           "command_payload", "LEARNER_STATE_IDX", "DESIGN_INPUT_IDX", "SensorValid"]
 
 
 @dataclass(frozen=True)

@@ -3,8 +3,13 @@
 Control law (seed paper eq. (20) in velocity form, irl-notes section 1): with
 e = V - V_cmd and
 
-    full state (Algorithm 1):  z = [x_p'; e]                  (7 entries)
-    output only (Algorithm 2): z_bar = [zeta_u'; zeta_y'; e]  (19 entries, eq. (33))
+    full state (Algorithm 1):  z = [x_c'; e]                  (8 entries)
+    output only (Algorithm 2): z_bar = [zeta_u'; zeta_y'; e]  (22 entries, eq. (33))
+
+with x_c = [V, alpha, h, theta, q, eta, eta_dot]: the paper's x_p with the altitude
+kept (its z entry is the climb rate h' = V sin(gamma)). Without it z' = A z + B v is
+not closed (V' and alpha' depend on h through the air density) and repeated learning
+drifts (``learning/README.md``, "Why the learner keeps the altitude").
 
 the control rate is v = -K z (+ exploration e(t) while learning) and the
 command u_p = [delta_ao, delta_ec] integrates it, u_p(k) = u_p(k-1) + v h.
@@ -14,18 +19,20 @@ clamped to the actuator limits. Thrust, centre aileron and outer elevator hold
 their values at engagement. A non-finite measurement or result holds the last
 good command.
 
-Gains: ``K0`` (a conservative integral-only gain; K0 = 0 is not admissible,
-irl-notes section 1) until a learned gain is applied; the model-based LQR-PI
-gain in BASELINE mode. A learning result changes the gain only if accepted.
+Gains. The gain in use starts as the FACTORY gain: the model-based LQR-PI gain of
+the packaged eta = 5 deg control model with the default weights (``baseline.
+factory_gain``), a design-time gain as a manufacturer would ship; it stabilizes the
+linearizations from 0 to 19 deg and flies speed changes before any learning. Every
+learning run starts from the gain in use and a result changes it only if accepted.
+``K0`` (integral action on e plus climb-rate damping on h'; K0 = 0 is not
+admissible, irl-notes section 1) is the paper's protocol: with ``learn_from_k0`` a
+run's first episode is flown on K0 instead, and while K0 itself is the gain in use
+(no model given) speed changes are refused: it has no feedback on the dihedral. In
+BASELINE mode the model-based LQR-PI gain flies.
 
 Repeated learning (not in the paper): a learning run is one episode from the
 gain in use followed by ``refine_stages`` episodes, each from the gain the
-previous one learned. On the nonlinear VFA the first episode, driven by the
-slow integral-only K0 (slowest pole -0.011 1/s), lets the operating point
-wander, and the data then mix the Jacobians of several operating points (cost
-gap 2e-6..8e-2 over seeds); under the first learned gain the loop is tight
-and the refinement lands within about 5e-5 of the Riccati gain (cost gap
-about 3e-8). Measured offline in this module's tests and the report.
+previous one learned.
 """
 
 from __future__ import annotations
@@ -37,16 +44,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from autopilot.boundary import DESIGN_INPUT_IDX, DESIGN_STATE_IDX, Burst, Measurement
+from autopilot.boundary import DESIGN_INPUT_IDX, LEARNER_STATE_IDX, Burst, Measurement
 from autopilot.episode import Episode, EpisodeSettings
 from autopilot.learning.algorithm2 import RateDrivenFilters, measured_cost, model_cost
 from autopilot.learning.quadrature import running_weights
 from autopilot.learning.results import GainHolder, LearningResult
 from autopilot.modes import ModeMachine
 from autopilot.outcome import Outcome
+from autopilot.steadiness import SteadinessMonitor, SteadySignal
 from hfa_bus import AutopilotMode, LearningPhase
 
-N_DESIGN = 6
+N_STATES = len(LEARNER_STATE_IDX)
+"""Plant states the learner sees: x_c = [V, alpha, h, theta, q, eta, eta_dot]."""
+A2_ORDER = 6
+"""Algorithm 2's filter order: the paper's 6-state design model (no h). With the altitude
+(order 7) the 297-column data were rank deficient (294..296): h is barely observable
+from V (the parameterization's M_bar has condition 4e7)."""
 N_CTRL = 2
 TRIM_SETPOINT_TOL_FT_S = 0.01
 FILTER_REALIZATION = "scaled_companion"
@@ -60,9 +73,14 @@ class ControlSettings:
     """Everything the core needs, in the learner's imperial units (see ``from_parameters``)."""
 
     algorithm: int = 1
-    q_diag: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 10.0)
+    q_diag: tuple[float, ...] = (1.0, 1.0, 1e-2, 1.0, 1.0, 1.0, 1.0, 10.0)
     r_diag: tuple[float, ...] = (1.0, 1.0)
     k0_integral: tuple[float, float] = (0.006, 0.005)
+    k0_climb: tuple[float, float] = (0.0, 5e-4)
+    """K0's entries on h' (rad/s per ft/s): without them the integral-only K0 leaves the
+    altitude mode unstable (+2.3e-4 1/s at 5 deg); with 5e-4 on delta_ec it is -7.1e-3."""
+    learn_from_k0: bool = False
+    """The paper's protocol: a learning run's first episode flies K0, not the gain in use."""
     excitation_rms: float = 1e-4
     band_rad_s: tuple[float, float] = (0.2, 5.0)
     n_sines: int = 30
@@ -73,7 +91,15 @@ class ControlSettings:
     airspeed_max_ft_s: float = 30.0 / 0.3048
     steady_error_ft_s: float = 0.05
     steady_rate_ft_s2: float = 0.02
-    steady_time_s: float = 1.0
+    steady_ratio: float = 1.0
+    """Steady for learning (``autopilot.steadiness``): the mean of every monitored entry of
+    z over ``steady_time_s`` within this many times the rms the episode's excitation will
+    cause in it (and |e|, |V'| within the absolute limits above). After an in-flight trim
+    move the climb and dihedral rates settle for minutes; learning during that fails."""
+    steady_time_s: float = 10.0
+    steady_blocks: int = 5
+    """The steady window is checked in this many blocks (each block's means within the
+    limits): a slow oscillating transient has a small rate near its turning points."""
     u_lower: tuple[float, float] = (-0.2, -1.0)
     u_upper: tuple[float, float] = (0.2, 1.0)
     refine_stages: int = 1
@@ -90,27 +116,54 @@ class ControlSettings:
     """Algorithm 2: the model's M_bar of Lemma 2 (z = M_bar z_bar; ``baseline.with_model``)."""
     k0_model: np.ndarray | None = field(default=None, compare=False)
     """The model-based K_bar0 when ``a2_model_k0`` (filled by ``baseline.with_model``)."""
+    factory_K: np.ndarray | None = field(default=None, compare=False)
+    """Algorithm 1's factory gain (``baseline.factory_gain``); None without a model."""
 
     def n_z(self) -> int:
-        return 7 if self.algorithm == 1 else N_CTRL * N_DESIGN + N_DESIGN + 1
+        return N_STATES + 1 if self.algorithm == 1 else N_CTRL * A2_ORDER + A2_ORDER + 1
+
+    def a2_q_diag(self) -> tuple[float, ...]:
+        """Algorithm 2's weights on the design model's z = [x_p'; e] (no h' entry)."""
+        h = LEARNER_STATE_IDX.index(2)
+        return self.q_diag[:h] + self.q_diag[h + 1:]
 
     def state_feedback_view(self, K: np.ndarray) -> np.ndarray | None:
-        """The 2 x 7 gain on z = [x_p'; e] that ``K`` amounts to: ``K`` itself (Algorithm 1)
-        or ``K_bar M_bar^+`` (Algorithm 2, exact when K_bar = K M_bar; needs the model)."""
+        """The 2 x 8 gain on z = [x_c'; e] that ``K`` amounts to: ``K`` itself (Algorithm 1)
+        or ``K_bar M_bar^+`` (Algorithm 2, exact when K_bar = K M_bar; needs the model; its
+        design model has no h, so the h' column is 0)."""
         K = np.asarray(K, float)
         if self.algorithm == 1:
             return K
         if self.m_bar is None:
             return None
-        return K @ np.linalg.pinv(self.m_bar)
+        return np.insert(K @ np.linalg.pinv(self.m_bar), LEARNER_STATE_IDX.index(2), 0.0, axis=1)
 
     def initial_gain(self) -> np.ndarray:
-        """K0: the model-based K_bar0 if chosen and available, else integral-only on e."""
+        """K0: the model-based K_bar0 if chosen and available (Algorithm 2), else integral
+        action on e plus climb-rate damping on h' (Algorithm 1; Algorithm 2's z_bar has no
+        h', so its model-free K0 is integral-only)."""
         if self.algorithm == 2 and self.a2_model_k0 and self.k0_model is not None:
             return np.array(self.k0_model, float)
         K0 = np.zeros((N_CTRL, self.n_z()))
         K0[:, -1] = self.k0_integral
+        if self.algorithm == 1:
+            K0[:, LEARNER_STATE_IDX.index(2)] = self.k0_climb
         return K0
+
+    def start_gain(self) -> tuple[np.ndarray, str]:
+        """The gain a vehicle without a learned gain flies, and its name: the factory gain
+        (Algorithm 1, with a model), the model-based K_bar0 (Algorithm 2), else K0."""
+        if self.algorithm == 1 and self.factory_K is not None:
+            return np.array(self.factory_K, float), GAIN_FACTORY
+        K0 = self.initial_gain()
+        if self.algorithm == 2 and self.a2_model_k0 and self.k0_model is not None:
+            return K0, GAIN_FACTORY
+        return K0, GAIN_K0
+
+
+GAIN_K0 = "K0"
+GAIN_FACTORY = "factory"
+GAIN_LEARNED = "learned"
 
 
 NOT_BETTER_TOL = 1e-3
@@ -144,16 +197,20 @@ class AutopilotCore:
     def __init__(self, settings: ControlSettings, setpoint_ft_s: float = 68.0,
                  learned_K: np.ndarray | None = None) -> None:
         self.s = settings
-        K0 = settings.initial_gain()
-        self.K0 = K0
-        self.gain = GainHolder(K0)
-        if learned_K is not None and np.shape(learned_K) == K0.shape:
+        self.K0 = settings.initial_gain()
+        K_start, self.gain_source = settings.start_gain()
+        self.gain = GainHolder(K_start)
+        """The gain in use (outside BASELINE); ``gain_source`` says where it came from."""
+        if learned_K is not None and np.shape(learned_K) == self.K0.shape:
             self.gain = GainHolder(learned_K)
-        self.modes = ModeMachine(has_learned_gain=learned_K is not None)
+            self.gain_source = GAIN_LEARNED
+        self.modes = ModeMachine(has_learned_gain=self.gain_source == GAIN_LEARNED)
+        self._behaviour_K: np.ndarray | None = None
+        """K0 while a run's first episode flies it (``learn_from_k0``), else None."""
         self.setpoint_ft_s = float(setpoint_ft_s)
         self.trim_setpoint_ft_s = float(setpoint_ft_s)
         """The speed K0 can hold (the trim it engaged at)."""
-        self.filters = (RateDrivenFilters(N_DESIGN, N_CTRL, 1, settings.observer_pole,
+        self.filters = (RateDrivenFilters(A2_ORDER, N_CTRL, 1, settings.observer_pole,
                                           FILTER_REALIZATION)
                         if settings.algorithm == 2 else None)
         self._v_data_ft_s = math.nan
@@ -165,7 +222,15 @@ class AutopilotCore:
         self._u: np.ndarray | None = None  # last command, 5 inputs
         self._engaged = False
         self._last_t: float | None = None
-        self._steady_since: float | None = None
+        self._monitored = _MONITORED[settings.algorithm]
+        self._steadiness = SteadinessMonitor(
+            tuple(SteadySignal(name, math.inf, unit) for name, unit, _ in self._monitored),
+            settings.steady_time_s, blocks=settings.steady_blocks)
+        self.response_per_rms = np.array([r for *_, r in self._monitored], float)
+        self._exc_sq = np.zeros(len(self._monitored))
+        self._exc_n = 0
+        """Expected rms of each monitored signal per unit excitation rms; updated from each
+        episode's own data (model-free), initially the figures measured at 5 deg."""
         self.tracking_error_ft_s = math.nan
         self.gain_updates = 0
         self.episodes = 0
@@ -184,39 +249,33 @@ class AutopilotCore:
             return Outcome.denied(f"setpoint {v_ft_s:.2f} ft/s outside {lo:.2f}..{hi:.2f} ft/s")
         if self.modes.mode is AutopilotMode.LEARNING:
             return Outcome.denied("learning: setpoint held until it ends")
-        if (self.modes.mode is not AutopilotMode.BASELINE and not self.modes.has_learned_gain
+        if (self.modes.mode is not AutopilotMode.BASELINE and self.gain_source == GAIN_K0
                 and abs(v_ft_s - self.trim_setpoint_ft_s) > TRIM_SETPOINT_TOL_FT_S):
             # K0 has no feedback on the dihedral: off the trim speed the nonlinear VFA's
             # dihedral grows into the unstable range and the aircraft departs (even a
             # 0.005 ft/s^2 ramp to +2.5 ft/s departs after 300 s, measured).
             return Outcome.denied("K0 holds trim speed only: learn first")
         self.setpoint_ft_s = float(v_ft_s)
-        self._steady_since = None
+        self._steadiness.reset()
         return Outcome.ok()
 
     def steady(self) -> tuple[bool, str]:
-        if self._steady_since is None or self._last_t is None:
-            return False, f"|e| {abs(self.tracking_error_ft_s):.2f} ft/s"
-        held = self._last_t - self._steady_since
-        if held < self.s.steady_time_s:
-            return False, f"steady {held:.1f} of {self.s.steady_time_s:.0f} s"
-        return True, ""
+        """Whether a learning run may start now, and if not why (``autopilot.steadiness``)."""
+        limits = self.s.steady_ratio * self.s.excitation_rms * self.response_per_rms
+        limits[-2] = min(limits[-2], self.s.steady_rate_ft_s2)  # V' (absolute: flying well)
+        limits[-1] = min(limits[-1], self.s.steady_error_ft_s)  # e
+        self._steadiness.limits = limits
+        return self._steadiness.verdict()
 
-    def start_learning(self, t_s: float | None = None) -> Outcome:
-        """Start a learning run: one episode from the gain in use, then ``refine_stages``
-        episodes each from the gain the previous one learned (repeated learning, see
-        the module docstring). The run is one request: one progress, one final result."""
-        if self.manual:
-            return Outcome.denied("MANUAL: switch to GUIDED before learning")
-        ok, why = self.steady()
-        outcome = self.modes.request_learning(ok, why)
-        if outcome.accepted:
-            self.episodes += 1
-            self._stage = 0
-            self._run_applied = False
-            self._next_stage_t = None
-            self._begin_episode()
-        return outcome
+    def _learn_response(self) -> None:
+        """Keep the rms each monitored signal had during the episode just finished, per
+        unit excitation rms (the next steadiness limits; model-free)."""
+        n = self._exc_n
+        if n == 0 or not self.s.excitation_rms > 0:
+            return
+        rms = np.sqrt(self._exc_sq / n) / self.s.excitation_rms
+        if np.all(np.isfinite(rms)) and np.all(rms > 0):
+            self.response_per_rms = rms
 
     @property
     def run_applied(self) -> bool:
@@ -238,6 +297,8 @@ class AutopilotCore:
             self.events.append(f"window extended to {n_min * k * self._h():.1f} s for "
                                f"{unknowns} unknowns")
             n = n_min
+        self._exc_sq = np.zeros(len(self._monitored))
+        self._exc_n = 0
         seed = s.seed + 1000 * self.episodes + self._stage
         self.episode = Episode(EpisodeSettings(
             s.algorithm, s.n_z(), N_CTRL, self._h(), k, n, s.excitation_rms, s.band_rad_s,
@@ -260,6 +321,7 @@ class AutopilotCore:
         if self.episode is None or self.modes.mode is not AutopilotMode.LEARNING:
             return Outcome.denied("no learning episode is running")
         self._next_stage_t = None
+        self._behaviour_K = None
         if self.episode.phase in (LearningPhase.EXCITATION, LearningPhase.SOLVING):
             self.episode.abort("stopped by request")
         self.modes.learning_finished(applied=self._run_applied)
@@ -293,9 +355,10 @@ class AutopilotCore:
             return Outcome.denied("learning in progress: settings apply after it")
         if settings.n_z() != self.s.n_z():
             return Outcome.denied("changing the algorithm needs a restart")
-        if not self.modes.has_learned_gain:
-            self.K0 = settings.initial_gain()
-            self.gain = GainHolder(self.K0)
+        self.K0 = settings.initial_gain()
+        if self.gain_source != GAIN_LEARNED:
+            K_start, self.gain_source = settings.start_gain()
+            self.gain = GainHolder(K_start)
         self.s = settings
         return Outcome.ok()
 
@@ -308,10 +371,10 @@ class AutopilotCore:
         if self.s.algorithm == 1:
             Q = np.diag(self.s.q_diag)
         elif self.s.a2_model_cost and self.s.m_bar is not None:
-            Q = model_cost(np.diag(self.s.q_diag), self.s.m_bar)  # the paper's M_bar^T Q M_bar
+            Q = model_cost(np.diag(self.s.a2_q_diag()), self.s.m_bar)  # paper's M_bar^T Q M_bar
         else:  # model-free cost on the measured error and the control rate
-            Q = measured_cost(N_DESIGN, N_CTRL, 1, error_weight=self.s.q_diag[-1])
-        return ep.data(), Q, np.diag(self.s.r_diag), self.gain.K
+            Q = measured_cost(A2_ORDER, N_CTRL, 1, error_weight=self.s.q_diag[-1])
+        return ep.data(), Q, np.diag(self.s.r_diag), self.gain_in_use()
 
     def finish_learning(self, result: LearningResult) -> bool:
         """Apply an accepted result; keep the gain in use otherwise. Returns applied.
@@ -327,6 +390,9 @@ class AutopilotCore:
             self.events.append("learning result discarded: the episode had ended")
             return False
         result = worse_than_in_use(result)
+        if result.accepted:  # a rejected episode's data may be mostly transient
+            self._learn_response()
+        self._behaviour_K = None  # K0 flew the first episode only (learn_from_k0)
         ep.finish(result)
         self.last_result = result
         applied = self.gain.offer(result)
@@ -334,6 +400,7 @@ class AutopilotCore:
         if applied:
             self.gain_updates += 1
             self._run_applied = True
+            self.gain_source = GAIN_LEARNED
             self.events.append(f"{label} applied ({result.iterations} it, "
                                f"rank {result.rank}/{result.n_unknowns})")
         else:
@@ -357,12 +424,17 @@ class AutopilotCore:
         return self._dt if getattr(self, "_dt", None) else 0.01
 
     def gain_in_use(self) -> np.ndarray:
+        """The gain flying now: the baseline in BASELINE, K0 during a ``learn_from_k0``
+        run's first episode, else the gain holder's."""
         if self.modes.mode is AutopilotMode.BASELINE and self.s.baseline_K is not None:
             return self.s.baseline_K
+        if self._behaviour_K is not None and self.modes.mode is AutopilotMode.LEARNING:
+            return self._behaviour_K
         return self.gain.K
 
     def sensors_lost(self) -> None:
         self.modes.sensors_lost()
+        self._behaviour_K = None
         if self.episode is not None and self.episode.phase is LearningPhase.EXCITATION:
             self.episode.abort("sensors lost")
             self.events.append("learning aborted: sensors lost")
@@ -422,12 +494,15 @@ class AutopilotCore:
         u_new = np.minimum(np.maximum(self._u[idx] + v * h, self._u_lower), self._u_upper)
         if math.isfinite(u_new[0]) and math.isfinite(u_new[1]):
             self._u[idx] = u_new
-        # steadiness bookkeeping
-        if abs(e) < self.s.steady_error_ft_s and abs(m.x_dot[0]) < self.s.steady_rate_ft_s2:
-            if self._steady_since is None:
-                self._steady_since = m.t_s
+        if self.s.algorithm == 1:
+            monitored = z[_MONITORED_Z]
         else:
-            self._steady_since = None
+            monitored = np.array((m.u_rate[DESIGN_INPUT_IDX[0]], m.u_rate[DESIGN_INPUT_IDX[1]],
+                                  m.x_dot[0], e))
+        self._steadiness.add(monitored, h)
+        if exploring:
+            self._exc_sq += monitored * monitored
+            self._exc_n += 1
         self._last_t = m.t_s
         self._prev = (m.step, Z_step[-1], exploring, m.u[idx].copy())
         return self._u.copy()
@@ -446,13 +521,13 @@ class AutopilotCore:
         v_cmd = self.setpoint_ft_s
         if self.filters is None:
             n = len(burst.airspeed_ft_s) if ok else 1
-            Z = np.empty((n + 1, N_DESIGN + 1))
+            Z = np.empty((n + 1, N_STATES + 1))
             if ok:
-                Z[1:, :N_DESIGN] = burst.x_dot[:, _X_P]
-                Z[1:, N_DESIGN] = burst.airspeed_ft_s - v_cmd
+                Z[1:, :N_STATES] = burst.x_dot[:, _X_P]
+                Z[1:, N_STATES] = burst.airspeed_ft_s - v_cmd
             else:
-                Z[1, :N_DESIGN] = m.x_dot[_X_P]
-                Z[1, N_DESIGN] = e
+                Z[1, :N_STATES] = m.x_dot[_X_P]
+                Z[1, N_STATES] = e
             Z[0] = self._prev[1] if self._prev is not None else Z[1]
             return Z
         rows = self._filter_rows(m, burst if ok else None, v_cmd)
@@ -508,10 +583,25 @@ class AutopilotCore:
         return lim[1], lim[2]
 
 
+_MONITORED = {
+    # (name, unit, rms per unit excitation rms): measured with the factory gain at 0, 5
+    # and 10 deg (two seeds each, the default band); the last two are V' and e.
+    1: (("alpha'", "rad/s", 0.25), ("climb rate", "ft/s", 8.0), ("theta'", "rad/s", 0.35),
+        ("q'", "rad/s^2", 3.0), ("dihedral rate", "rad/s", 0.2), ("eta_dot'", "rad/s^2", 0.45),
+        ("V'", "ft/s^2", 4.0), ("|e|", "ft/s", 4.0)),
+    # Algorithm 2 sees no h' and no dihedral: a slow transient shows in the surface rates.
+    2: (("delta_ao'", "rad/s", 1.0), ("delta_ec'", "rad/s", 1.0), ("V'", "ft/s^2", 4.0),
+        ("|e|", "ft/s", 4.0)),
+}
+"""What the steadiness check watches: all of z (Algorithm 1); the surface rates, V' and e
+(Algorithm 2)."""
+_MONITORED_Z = np.array([1, 2, 3, 4, 5, 6, 0, 7])
+"""z entries in ``_MONITORED[1]`` order (V' and e last, for the absolute limits)."""
+
 _U_P = slice(DESIGN_INPUT_IDX[0], DESIGN_INPUT_IDX[-1] + 1)
 """u_p = [delta_ao, delta_ec] as a slice of the 5 inputs (contiguous: no copy to index)."""
 assert tuple(range(5))[_U_P] == DESIGN_INPUT_IDX
-_X_P = np.array(DESIGN_STATE_IDX)
+_X_P = np.array(LEARNER_STATE_IDX)
 
 
 @functools.lru_cache(maxsize=8)

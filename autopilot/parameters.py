@@ -8,8 +8,9 @@ parameter protocol, the docs and the checks all derive from this table.
 Units: airspeeds are SI (m/s) because that is what MAVLink commands carry. The learning settings
 (LQR weights, gains) live in the learner's own unit system (ft, s, rad; the seed paper and the
 VFA model are imperial), stated in each ``unit``; the augmented state is
-``z = [V', alpha', theta', q', eta', eta_dot', e]`` (irl-notes section 1, seed paper eq. (16)) and
-the input ``v = u' = [delta_ao', delta_ec']``, so ``K`` is 2 x 7 with ``v = -K z``.
+``z = [V', alpha', h', theta', q', eta', eta_dot', e]`` (irl-notes section 1, seed paper eq. (16),
+with the altitude kept: ``autopilot.core``) and the input ``v = u' = [delta_ao', delta_ec']``, so
+``K`` is 2 x 8 with ``v = -K z``.
 
 :class:`ParameterStore` is thread-safe: the MAVLink endpoint and the autopilot core may call it
 from different threads. Listeners run after the lock is released, on the caller's thread.
@@ -27,9 +28,9 @@ from autopilot.state_store import StateStore, StateStoreError
 
 RECORD_NAME = "parameters"
 TRIM_AIRSPEED_M_S = 68.0 * 0.3048  # the VFA trim V = 68 ft/s (vfa-model.md) = 20.7264 m/s
-N_AUG_STATES = 7  # [V, alpha, theta, q, eta, eta_dot, e_I]
+N_AUG_STATES = 8  # [V, alpha, h, theta, q, eta, eta_dot, e_I]
 N_INPUTS = 2  # [delta_ao, delta_ec]
-AUG_STATE_NAMES = ("V", "ALPHA", "THETA", "Q", "ETA", "ETADOT", "EI")
+AUG_STATE_NAMES = ("V", "ALPHA", "H", "THETA", "Q", "ETA", "ETADOT", "EI")
 
 
 class ParamType(enum.IntEnum):
@@ -79,7 +80,7 @@ class ParamDef:
 
 
 def gain_name(row: int, col: int) -> str:
-    """Name of learned-gain entry K[row, col] (row: input 0..1, col: state 0..6)."""
+    """Name of learned-gain entry K[row, col] (row: input 0..1, col: state 0..7)."""
     return f"IRL_K{row}_{col}"
 
 
@@ -98,14 +99,17 @@ def _i(name, default, lo, hi, unit, text, ro=False) -> ParamDef:
 # the learned and with the model-based gain alike), with R = 100 I it settles in 4.3 s like
 # the state feedback. Algorithm 1 learns as well with it (cost gap 5e-8 over the bus).
 # Measured through the services (tests/integration/services).
-_Q_DEFAULTS = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+_Q_DEFAULTS = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
 _R_DEFAULTS = (100.0, 100.0)
-_Q_UNITS = ("(ft/s^2)^-2", "(rad/s)^-2", "(rad/s)^-2", "(rad/s^2)^-2", "(rad/s)^-2",
+_Q_UNITS = ("(ft/s^2)^-2", "(rad/s)^-2", "(ft/s)^-2", "(rad/s)^-2", "(rad/s^2)^-2", "(rad/s)^-2",
             "(rad/s^2)^-2", "(ft/s)^-2")
-# An integral-only K0 (seed paper Remark 11's K0 = 0 is not admissible, irl-notes section 1):
-# [0.006, 0.005] rad/ft on e makes A - B K0 Hurwitz on the eta = 5 deg linearization
-# (largest real part -0.011 1/s, found by a grid search over the two entries).
+# K0 (seed paper Remark 11's K0 = 0 is not admissible, irl-notes section 1): [0.006, 0.005]
+# rad/ft on e and [0, 5e-4] rad/ft on h' (climb-rate damping on the centre elevator) make
+# A - B K0 Hurwitz on the eta = 5 deg control model (largest real part -7.1e-3 1/s; stable
+# from 3 to 7 deg). Integral action alone leaves the altitude mode unstable (+2.3e-4 1/s):
+# the 6-state design model without h hid that. Found by grid searches over the entries.
 _K0_DEFAULTS = (0.006, 0.005)
+_K0_CLIMB_DEFAULTS = (0.0, 5e-4)
 
 PARAMETERS: tuple[ParamDef, ...] = (
     _r("AS_MIN", 15.0, 5.0, 40.0, "m/s", "Lowest airspeed setpoint accepted"),
@@ -117,15 +121,18 @@ PARAMETERS: tuple[ParamDef, ...] = (
     _r("LQR_R_AO", _R_DEFAULTS[0], 1e-6, 1e6, "(rad/s)^-2", "LQR input weight R[0,0] on delta_ao'"),
     _r("LQR_R_EC", _R_DEFAULTS[1], 1e-6, 1e6, "(rad/s)^-2", "LQR input weight R[1,1] on delta_ec'"),
     # Excitation and window of the sampled-data protocol (100 Hz control, 2.5 ms bursts),
-    # measured on the nonlinear VFA at eta = 5 deg over 10 seeds: 2-30 rad/s at 3e-7 rad/s rms
-    # keeps the phugoid (0.75 rad/s) out of the data, and the first episode from K0 lands at
-    # a median cost gap of 2.7e-6 (worst 9.9e-6); a band from 0.2 rad/s let the operating point
-    # wander (median 2.9e-3, one seed rejected). The error grows with the rms (nonlinearity).
-    _r("EXC_RMS", 3e-7, 0.0, 0.05, "rad/s", "Excitation rms per input channel (on v)"),
-    _r("EXC_W_MIN", 2.0, 0.01, 500.0, "rad/s", "Lowest excitation frequency"),
+    # measured on the nonlinear VFA at eta = 5 deg, repeated runs from the gain in use
+    # (learning/README.md, "Repeated learning"): the band must reach below the phugoid
+    # (0.75 rad/s). Above it V' and h' move together (V' ~ -(g/V) h', energy exchange) and
+    # the data are nearly collinear: from 2 rad/s the condition number reached 4e5 and the
+    # cost gap 6e-5; from 0.2 rad/s, 30 runs in a row stayed within 2e-7. The error is the
+    # plant's nonlinearity (proportional to the rms) times that conditioning: 3e-7 rad/s
+    # gave gaps up to 9e-6, 1e-7 up to 2e-7, 3e-8 up to 3e-8.
+    _r("EXC_RMS", 3e-8, 0.0, 0.05, "rad/s", "Excitation rms per input channel (on v)"),
+    _r("EXC_W_MIN", 0.2, 0.01, 500.0, "rad/s", "Lowest excitation frequency"),
     _r("EXC_W_MAX", 30.0, 0.01, 500.0, "rad/s", "Highest excitation frequency"),
     _i("EXC_NSINES", 50, 1, 500, "", "Sinusoids per excitation channel"),
-    _r("IRL_WINDOW", 10.4, 1.0, 120.0, "s", "Learning data window N*dT (longer if needed)"),
+    _r("IRL_WINDOW", 20.8, 1.0, 120.0, "s", "Learning data window N*dT (longer if needed)"),
     # Algorithm 2 (measured on the nonlinear VFA through the autopilot's loop, 5 seeds): its
     # 228 unknowns need the phugoid (0.75 rad/s) in the data and several of its periods:
     # from 0.2 rad/s over 41.6 s the data condition drops from ~2e9 (20.8 s) to ~6e7 and
@@ -134,7 +141,9 @@ PARAMETERS: tuple[ParamDef, ...] = (
     _r("IRL_A2_WINDOW", 41.6, 1.0, 240.0, "s", "Algorithm 2 data window N*dT"),
     _r("EXC_A2_W_MIN", 0.2, 0.01, 500.0, "rad/s", "Algorithm 2 lowest excitation frequency"),
     _r("IRL_DT", 0.05, 0.001, 1.0, "s", "Learning interval dT (whole control steps)"),
-    _i("IRL_REFINE", 1, 0, 5, "", "Refinement episodes from the learned gain per run"),
+    # One episode per run: each starts from the gain in use, which after the factory gain
+    # is already near the optimum (a refinement helped only the slow K0 of the paper).
+    _i("IRL_REFINE", 0, 0, 5, "", "Refinement episodes from the learned gain per run"),
     _i("CTRL_BASELINE", 0, 0, 1, "", "1: fly the model-based LQR-PI baseline gain"),
     _i("IRL_ALGO", 1, 1, 2, "", "1 full-state (Algorithm 1), 2 output feedback (Algorithm 2)"),
     _r("IRL_OBS_POLE", -5.0, -50.0, -0.1, "rad/s", "Algorithm 2 observer pole (all at this)"),
@@ -146,6 +155,10 @@ PARAMETERS: tuple[ParamDef, ...] = (
     _i("IRL_A2_K0", 1, 0, 1, "", "Algorithm 2 K0: 0 integral-only, 1 LQR(Q,100R) M (model)"),
     _r("IRL_K0_I0", _K0_DEFAULTS[0], -10.0, 10.0, "rad/ft", "Initial gain K0 on e, delta_ao"),
     _r("IRL_K0_I1", _K0_DEFAULTS[1], -10.0, 10.0, "rad/ft", "Initial gain K0 on e, delta_ec"),
+    _r("IRL_K0_H0", _K0_CLIMB_DEFAULTS[0], -1.0, 1.0, "rad/ft", "K0 on climb rate h', delta_ao"),
+    _r("IRL_K0_H1", _K0_CLIMB_DEFAULTS[1], -1.0, 1.0, "rad/ft", "K0 on climb rate h', delta_ec"),
+    _i("IRL_FROM_K0", 0, 0, 1, "",
+       "1: a run's first episode flies K0 (paper); 0: the gain in use"),
     # Algorithm 2 learns K_bar (2 x 19, in learned_gain.json); these show K_bar M_bar^+.
     *(_r(gain_name(i, j), 0.0, -1e6, 1e6, "learner units", f"Learned gain K[{i},{j}]", True)
       for i in range(N_INPUTS) for j in range(N_AUG_STATES)),

@@ -20,11 +20,16 @@ from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
 
-from autopilot.boundary import burst_from_view, command_payload, measurement_from_view
+from autopilot.boundary import (
+    LEARNER_STATE_IDX,
+    burst_from_view,
+    command_payload,
+    measurement_from_view,
+)
 from autopilot.core import AutopilotCore
 from autopilot.learning.algorithm1 import solve_policy_iteration
 from autopilot.outcome import Outcome
-from autopilot.state_store import StateStore
+from autopilot.state_store import StateStore, StateStoreError
 from hfa_bus import (
     AutopilotStatus,
     Bus,
@@ -77,8 +82,20 @@ def load_learned_gain(store: StateStore, algorithm: int, n_z: int) -> np.ndarray
     if not data or data.get("algorithm") != algorithm:
         return None
     K = np.array(data.get("K", []), dtype=float)
+    if algorithm == 1 and K.shape == (2, n_z - 1) and np.all(np.isfinite(K)):
+        # A gain learned before the learner kept the altitude: 2 x 7 on [x_p'; e] with
+        # x_p = [V, alpha, theta, q, eta, eta_dot]. A zero column on h' is the same law.
+        log.info("stored 2 x 7 gain (before the altitude was kept) flown with K_h' = 0")
+        return np.insert(K, LEARNER_STATE_IDX.index(2), 0.0, axis=1)
     if K.shape != (2, n_z) or not np.all(np.isfinite(K)):
-        log.warning("stored learned gain has the wrong shape or is not finite; ignored")
+        # Kept on disk under another name: the next learned gain would overwrite it.
+        keep = f"{GAIN_RECORD}-{K.shape[0] if K.ndim else 0}x{K.shape[-1] if K.ndim else 0}"
+        try:
+            store.save(keep, data)
+        except StateStoreError as exc:
+            log.warning("could not keep the unusable stored gain as %s: %s", keep, exc)
+        log.warning("stored learned gain has shape %s (expected (2, %d)) or is not finite; "
+                    "not used, kept as %s", K.shape, n_z, store.path(keep).name)
         return None
     return K
 

@@ -129,6 +129,10 @@ class SimAction(enum.IntEnum):
     RESUME = 2
     SET_SPEED = 3
     """Real time: set the speed factor to ``speed_factor``."""
+    SET_ETA = 4
+    """Move the airframe's trim dihedral to ``eta_rad`` in flight (no reset): the plant
+    shifts thrust, centre aileron and outer elevator to the new trim's, ramped (as a
+    payload shift would); the autopilot keeps flying."""
 
 
 class AutopilotMode(enum.IntEnum):
@@ -428,7 +432,8 @@ class PlantStatus:
     model: PlantModel = u32_enum(PlantModel, "nonlinear or linearised dynamics")
     watchdog: WatchdogState = u32_enum(WatchdogState, "actuator command watchdog")
     paused: int = _wire("u32", "-", "1 while paused, else 0", 0, 1)
-    eta0_rad: float = f64("rad", "dihedral eta0 of the trim in use", -_PI, _PI)
+    eta0_rad: float = f64("rad", "trim dihedral eta0 the airframe is set for (moves with SET_ETA)",
+                          -_PI, _PI)
     speed_factor: float = f64("-", "sim time / wall time in real time (ignored in lockstep)",
                               0.0, 1e3)
     sensor_period_ns: int = _wire("u64", "ns", "simulation time between Sensors", 1, 2**63 - 1)
@@ -478,7 +483,7 @@ class SimControl:
     time_ns: int = _time_ns()
     action: SimAction = u32_enum(SimAction, "what to do")
     reserved: int = _wire("u32", "-", "0 (keeps the floats 8-byte aligned)", 0, 0)
-    eta_rad: float = f64("rad", "RESET_TO_TRIM: trim dihedral eta0", -_PI, _PI)
+    eta_rad: float = f64("rad", "RESET_TO_TRIM, SET_ETA: trim dihedral eta0", -_PI, _PI)
     speed_factor: float = f64("-", "SET_SPEED: sim time / wall time", 0.0, 1e3)
 
 

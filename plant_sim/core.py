@@ -65,11 +65,13 @@ class PlantConfig:
     noise_angle_rad: float = 0.0
     noise_rate_rad_s: float = 0.0
     seed: int = 0
+    eta_rate_rad_s: float = math.radians(0.2)
+    """How fast an in-flight trim move (``move_trim``) shifts the airframe's trim."""
 
     def __post_init__(self) -> None:
         check_eta(self.eta0_rad)
         for name in ("sensor_period_s", "physics_step_s", "speed_factor", "lockstep_timeout_s",
-                     "watchdog_s"):
+                     "watchdog_s", "eta_rate_rad_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be positive and finite, got {v}")
@@ -109,8 +111,24 @@ def envelope_violation(x) -> str:
     return ""
 
 
+OFFSET_INPUTS = (0, 1, 4)
+"""The inputs an in-flight trim move shifts: thrust, centre aileron, outer elevator (the
+channels the velocity hold does not fly; it finds delta_ao and delta_ec itself)."""
+
+
 class PlantCore:
-    """Simulator, measurement and command state of one plant (pure)."""
+    """Simulator, measurement and command state of one plant (pure).
+
+    In-flight trim moves (``move_trim``, ``SimControl`` ``SET_ETA``): the VFA's trim
+    dihedral is set by the inputs. At V = 68 ft/s and 40,000 ft each eta0 has its own
+    trim thrust and outer elevator (sim-vfa's trim procedure), so a move to eta0' shifts
+    thrust, centre aileron and outer elevator by the difference of the two trims, ramped
+    at ``eta_rate_rad_s``: the airframe's configuration changes (as a payload or fuel
+    shift would) and the closed loop settles at the new trim. The shift is the
+    airframe's, not the autopilot's: it is added to what is commanded, and ``Sensors``
+    reports the actuators in the command frame (without it), so a velocity-form
+    autopilot engages bumplessly at any time; ``GroundTruth`` has the physical inputs.
+    """
 
     def __init__(self, config: PlantConfig) -> None:
         self.config = config
@@ -133,6 +151,16 @@ class PlantCore:
         """Restart at the trim for ``eta_rad``: step 0, time 0, no command yet."""
         eta = check_eta(eta_rad)
         self.trim = trim_at(eta, self.params)
+        self.reset_trim = self.trim
+        """The trim the simulation was reset at (reference of the input shift)."""
+        self._u_offset = np.zeros(5)
+        self._offset_from = np.zeros(5)
+        self._offset_to = np.zeros(5)
+        self._move_s = 1.0  # progress 0..1 of the current trim move (1: none)
+        self._move_rate = 0.0
+        self._eta_from = eta
+        self._u_cmd: np.ndarray | None = None
+        self._offset_rate: np.ndarray | None = None
         if self.config.model is PlantModel.LINEAR:
             dm = design_model(eta, self.params, trim=self.trim)
             self.sim = LinearPlant.from_design(dm, self.params, self.config.physics_step_s,
@@ -163,17 +191,75 @@ class PlantCore:
         if step < self.step:
             self.commands_late += 1
             return False
-        if not self.sim.set_command(u):
+        u = np.asarray(u, float)
+        if not self.sim.set_command(u + self._u_offset):
             self.rejected_nonfinite += 1
             return False
+        self._u_cmd = u.copy()
         self.commands_applied += 1
         self.watchdog = WatchdogState.COMMANDED
         return True
 
     def hold_trim(self) -> None:
-        """Command the trim actuators (real-time watchdog)."""
+        """Command the trim actuators (real-time watchdog): the physical inputs of the
+        current trim (the target of a trim move)."""
         self.sim.set_command(self.trim.u)
+        self._u_cmd = None
         self.watchdog = WatchdogState.HOLDING_TRIM
+
+    # -- in-flight trim moves ------------------------------------------------------------
+    @property
+    def eta_now_rad(self) -> float:
+        """The trim dihedral the airframe is configured for now (moves during a trim move)."""
+        return self._eta_from + self._move_s * (self.eta0_rad - self._eta_from)
+
+    @property
+    def moving_trim(self) -> bool:
+        return self._move_s < 1.0
+
+    def move_trim(self, eta_rad: float) -> float:
+        """Start moving the airframe's trim to dihedral ``eta_rad`` (class docstring).
+
+        Returns the duration of the move in seconds. Raises ``ValueError`` (nothing
+        changed) for a dihedral without a trim or on the linear plant, which has one
+        operating point (reset it to another trim instead).
+        """
+        if self.config.model is PlantModel.LINEAR:
+            raise ValueError("the linear plant has one operating point: reset it to a trim "
+                             "at the new dihedral instead")
+        eta = check_eta(eta_rad)
+        target = trim_at(eta, self.params)
+        now = self.eta_now_rad
+        self._offset_from = self._u_offset.copy()
+        self._offset_to = np.zeros(5)
+        idx = list(OFFSET_INPUTS)
+        self._offset_to[idx] = target.u[idx] - self.reset_trim.u[idx]
+        self._eta_from = now
+        self.eta0_rad = eta
+        self.trim = target
+        duration = abs(eta - now) / self.config.eta_rate_rad_s
+        if duration < self.config.sensor_period_s:
+            self._move_s = 1.0
+            self._set_offset(self._offset_to)
+            return 0.0
+        self._move_s = 0.0
+        self._move_rate = self.config.sensor_period_s / duration
+        return duration
+
+    def _set_offset(self, offset: np.ndarray) -> None:
+        self._u_offset = offset
+        if self._u_cmd is not None:
+            self.sim.set_command(self._u_cmd + offset)
+
+    def _advance_trim_move(self) -> None:
+        if self._move_s >= 1.0:
+            self._offset_rate = None
+            return
+        before = self._move_s
+        self._move_s = min(1.0, self._move_s + self._move_rate)
+        self._offset_rate = ((self._move_s - before) / self.config.sensor_period_s
+                             * (self._offset_to - self._offset_from))
+        self._set_offset(self._offset_from + self._move_s * (self._offset_to - self._offset_from))
 
     def note_timeout(self) -> None:
         """Lockstep: the command for this step did not come; the last one holds."""
@@ -189,6 +275,7 @@ class PlantCore:
         departure: the plant resets to its trim, counts it and says why, so the
         simulation never integrates a meaningless state (a SITL "crash").
         """
+        self._advance_trim_move()
         try:
             self.sim.advance(self.config.sensor_period_s)
             why = envelope_violation(self.sim.x)
@@ -198,7 +285,7 @@ class PlantCore:
             self.resets_on_divergence += 1
             self.last_departure = f"departed at t = {self.time_ns * 1e-9:.2f} s: {why}"
             step = self.step
-            self.reset(self.eta0_rad)
+            self.reset(self.eta0_rad)  # at the target of a trim move, if one was running
             self.step = step
         self.step += 1
 
@@ -218,8 +305,12 @@ class PlantCore:
         if std is not None:
             x = x + std * self._rng.standard_normal(7)
             x_dot = x_dot + std * self._rng.standard_normal(7)
-        return (self.step, self.time_ns, self.config.measurement, x, x_dot, self.sim.u,
-                self.sim.u_rate)
+        # actuators in the command frame: the airframe's trim-move shift is not the autopilot's
+        rate = self.sim.u_rate
+        if self._offset_rate is not None:
+            rate = rate - self._offset_rate
+        return (self.step, self.time_ns, self.config.measurement, x, x_dot,
+                self.sim.u - self._u_offset, rate)
 
     def sensors(self) -> Sensors:
         """The measured signals of the current step (noise added if configured)."""
@@ -260,7 +351,7 @@ class PlantCore:
     def status(self) -> PlantStatus:
         c = self.config
         return PlantStatus(self.step, self.time_ns, c.sync, c.model, self.watchdog,
-                           int(self.paused), self.eta0_rad, self.speed_factor,
+                           int(self.paused), self.eta_now_rad, self.speed_factor,
                            c.sensor_period_ns, self.commands_applied, self.commands_dropped,
                            self.commands_late, self.command_timeouts)
 

@@ -2,11 +2,19 @@
 
 Full model: A = df/dX (7 x 7), B = df/dU (7 x 5) at (X0, U0).
 
-Design model (seed paper Sec. III; used by the IRL learning): drop the
-altitude, x_p = [V, alpha, theta, q, eta, eta_dot], u_p = [delta_ao, delta_ec]
-with the other inputs held at trim, y = V:
+Design model (seed paper Sec. III): drop the altitude, x_p = [V, alpha, theta,
+q, eta, eta_dot], u_p = [delta_ao, delta_ec] with the other inputs held at trim,
+y = V:
 
     x_p' = A_p x_p + B_p u_p,   y = C_p x_p,   n = 6, m = 2, p = 1.
+
+Control model (what the autopilot learns on; not the paper's): the same inputs and
+output with the altitude KEPT, x_c = [V, alpha, h, theta, q, eta, eta_dot] (n = 7).
+Dropping h leaves the learner's z = x_p' unclosed: V' and alpha' depend on h through
+the air density (A_full[0, 2] = 6.8e-5 1/s per ft at 5 deg) and h' = V sin(gamma) is
+not a function of z, so z' = A_p z + B_p v holds only to about 1e-4 on the plant's own
+data, enough to bias repeated learning by cost gaps of 1e-3
+(``autopilot/learning/README.md``, "Why the learner keeps the altitude").
 
 Jacobians by central differences with steps scaled to each variable
 (truncation error ~ h^2 f''' ~ 1e-12 here); ``scheme="richardson"`` combines two
@@ -31,6 +39,10 @@ DESIGN_STATE_IDX = (0, 1, 3, 4, 5, 6)
 DESIGN_INPUT_IDX = (2, 3)
 """Indices of u_p = [delta_ao, delta_ec] in the 5-input U."""
 DESIGN_STATE_NAMES = ("V_ft_s", "alpha_rad", "theta_rad", "q_rad_s", "eta_rad", "eta_dot_rad_s")
+CONTROL_STATE_IDX = (0, 1, 2, 3, 4, 5, 6)
+"""Indices of the control model's x_c = [V, alpha, h, theta, q, eta, eta_dot] in X (all)."""
+CONTROL_STATE_NAMES = ("V_ft_s", "alpha_rad", "h_ft", "theta_rad", "q_rad_s", "eta_rad",
+                       "eta_dot_rad_s")
 DESIGN_INPUT_NAMES = ("delta_ao_rad", "delta_ec_rad")
 
 
@@ -67,6 +79,15 @@ class DesignModel:
     def eta_rad(self) -> float:
         return self.trim.eta_rad
 
+    @property
+    def control_model(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(A_c, B_c, C_c)`` of the control model (module docstring): 7 x 7, 7 x 2, 1 x 7."""
+        ci = list(CONTROL_STATE_IDX)
+        c = np.zeros((1, len(ci)))
+        c[0, 0] = 1.0
+        return (self.A_full[np.ix_(ci, ci)], self.B_full[np.ix_(ci, list(DESIGN_INPUT_IDX))],
+                c)
+
     def poles(self) -> np.ndarray:
         """Eigenvalues of A_p (6-state design model), sorted by real part, descending."""
         return sort_poles(np.linalg.eigvals(self.A))
@@ -88,6 +109,12 @@ class DesignModel:
                 "output": "V_ft_s",
                 "A": self.A.tolist(), "B": self.B.tolist(), "C": self.C.tolist(),
                 "poles": cplx(self.poles()),
+            },
+            "control_model": {
+                "states": list(CONTROL_STATE_NAMES), "inputs": list(DESIGN_INPUT_NAMES),
+                "output": "V_ft_s",
+                "A": self.control_model[0].tolist(), "B": self.control_model[1].tolist(),
+                "C": self.control_model[2].tolist(),
             },
             "full_model": {"A_7x7": self.A_full.tolist(), "B_7x5": self.B_full.tolist(),
                            "poles_7state_A": cplx(self.poles_full())},

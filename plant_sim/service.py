@@ -160,6 +160,13 @@ class PlantService:
                 log.info("reset to the trim at eta = %.3f deg", math.degrees(req.eta_rad))
             except Exception as exc:  # bad eta: keep flying, say why
                 log.warning("reset refused: %s", exc)
+        elif req.action is SimAction.SET_ETA:
+            try:
+                took = core.move_trim(req.eta_rad)
+                log.info("moving the trim to eta = %.3f deg over %.1f s",
+                         math.degrees(req.eta_rad), took)
+            except ValueError as exc:  # no trim there, or the linear plant: keep flying
+                log.warning("trim move refused: %s", exc)
         elif req.action is SimAction.PAUSE:
             core.paused = True
         elif req.action is SimAction.RESUME:

@@ -41,6 +41,12 @@ def test_rejected_learning_returns_to_the_previous_mode_and_accepted_goes_to_lea
     assert mm.mode is AutopilotMode.HOLD_LEARNED
 
 
+def _make_steady(core):
+    """A full steady window of samples at rest (what 10 s of steady flight gives)."""
+    for _ in range(1001):
+        core._steadiness.add(np.zeros(len(core._steadiness.signals)), 0.01)
+
+
 def _fly(core, plant, steps):
     for k in range(steps):
         msg = sensors_message(k, k * 10_000_000, MeasurementMode.FULL_STATE, plant.x,
@@ -55,6 +61,8 @@ def test_core_holds_trim_bumplessly_and_answers_every_step():
     plant = NonlinearPlant(tp.x, tp.u, command_ramp_s=0.01)
     core = AutopilotCore(ControlSettings())
     _fly(core, plant, 300)
+    assert not core.steady()[0]  # the steady window (10 s) is not full yet
+    _fly(core, plant, 800)
     assert core.modes.mode is AutopilotMode.HOLD
     assert abs(plant.x[0] - 68.0) < 1e-6
     np.testing.assert_allclose(plant.u, tp.u, atol=1e-9)
@@ -70,15 +78,19 @@ def test_bad_setpoints_are_refused_and_change_nothing():
 
 
 def test_k0_holds_only_the_trim_speed_until_a_learned_or_baseline_gain_flies():
-    core = AutopilotCore(ControlSettings(baseline_K=np.zeros((2, 7))))
+    # Without a model there is no factory gain: K0 is the gain in use.
+    core = AutopilotCore(ControlSettings(baseline_K=np.zeros((2, 8))))
+    assert core.gain_source == "K0"
     out = core.set_setpoint(73.0)
     assert not out.accepted and "learn first" in out.reason and len(out.reason) <= 50
     assert core.setpoint_ft_s == 68.0
     core.modes.sensors_ok()
     assert core.request_baseline().accepted
     assert core.set_setpoint(73.0).accepted and core.setpoint_ft_s == 73.0
-    learned = AutopilotCore(ControlSettings(), learned_K=np.ones((2, 7)))
+    learned = AutopilotCore(ControlSettings(), learned_K=np.ones((2, 8)))
     assert learned.set_setpoint(73.0).accepted
+    factory = AutopilotCore(ControlSettings(factory_K=np.ones((2, 8))))
+    assert factory.gain_source == "factory" and factory.set_setpoint(73.0).accepted
 
 
 def test_non_finite_measurements_hold_the_last_good_command():
@@ -106,7 +118,7 @@ def test_baseline_needs_a_model_and_a_rejection_keeps_the_gain():
     bad = LearningResult(accepted=False, reason="rank 35/42", reason_code="rank", K=None,
                          P=None, iterations=0, converged=False)
     core.modes.sensors_ok()
-    core._steady_since, core._last_t = 0.0, 5.0
+    _make_steady(core)
     assert core.start_learning().accepted
     core.episode.phase = core.episode.phase.SOLVING
     assert not core.finish_learning(bad)
@@ -133,8 +145,12 @@ def test_initial_gain_parameters_reach_the_core_and_learned_gain_outputs_do_not(
 
     app = build_autopilot(MemoryNetwork().bus(), "vfa1", tmp_path)
     core = app.service.core
-    assert app.params.set("IRL_K0_I0", 0.004).ok
-    np.testing.assert_allclose(core.gain.K[0, -1], 0.004, rtol=1e-6)
+    factory = core.gain.K
+    assert core.gain_source == "factory"
+    assert app.params.set("IRL_K0_I0", 0.004).ok and app.params.set("IRL_K0_H1", 7e-4).ok
+    np.testing.assert_allclose(core.K0[0, -1], 0.004, rtol=1e-6)
+    np.testing.assert_allclose(core.K0[1, 2], 7e-4, rtol=1e-6)  # on h'
+    np.testing.assert_array_equal(core.gain.K, factory)  # K0 is for the paper's protocol
     before = core.gain.K
     assert app.params.set_internal("IRL_K0_0", 5.0).ok  # a learned-gain output
     np.testing.assert_array_equal(core.gain.K, before)
@@ -147,7 +163,7 @@ def test_a_result_whose_data_say_it_is_worse_than_the_gain_in_use_is_not_applied
 
     def result(p_traces):
         Ps = tuple(np.eye(7) * t / 7 for t in p_traces)
-        return LearningResult(accepted=True, reason=None, reason_code="", K=np.ones((2, 7)),
+        return LearningResult(accepted=True, reason=None, reason_code="", K=np.ones((2, 8)),
                               P=Ps[-1], iterations=len(Ps), converged=True, P_history=Ps)
 
     assert worse_than_in_use(result([10.0, 8.0, 7.5])).accepted  # monotone: applied
@@ -155,7 +171,7 @@ def test_a_result_whose_data_say_it_is_worse_than_the_gain_in_use_is_not_applied
     assert not bad.accepted and bad.reason_code == "not_better" and "no better" in bad.reason
     core = AutopilotCore(ControlSettings())
     core.modes.sensors_ok()
-    core._steady_since, core._last_t = 0.0, 5.0
+    _make_steady(core)
     assert core.start_learning().accepted
     core.episode.phase = core.episode.phase.SOLVING
     K_before = core.gain.K

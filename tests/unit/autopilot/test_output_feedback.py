@@ -8,16 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.baseline import load_design_model, m_bar, with_model
+from autopilot.baseline import cost_gap, load_design_model, with_model
 from autopilot.boundary import burst_from_message, command_message, measurement_from_sensors
 from autopilot.core import FILTER_REALIZATION, AutopilotCore
 from autopilot.learning.algorithm1 import solve_policy_iteration
 from autopilot.learning.algorithm2 import (
     ParameterizationFilters,
     RateDrivenFilters,
-    output_feedback_cost,
 )
-from autopilot.learning.augmented import augment, lqr_pi
 from autopilot.learning.quadrature import running_weights
 from autopilot.parameters import ParameterStore
 from autopilot.settings import control_settings
@@ -71,13 +69,14 @@ def _fly_learning(seed: int):
     plant = PlantCore(PlantConfig(measurement=MeasurementMode.OUTPUT_ONLY))
     started, results = False, []
     window = settings.window_s * core.stages + 5.0 * core.stages
-    for k in range(int((3.0 + window) / 0.01)):
+    start_s = settings.steady_time_s + 1.0  # one steady window of flight first
+    for k in range(int((start_s + window) / 0.01)):
         msg = plant.sensors()
         burst = burst_from_message(plant.burst()) if k else None
         u = core.step(measurement_from_sensors(msg), burst)
         plant.apply_command(command_message(msg.step, msg.time_ns, u))
         plant.advance()
-        if not started and k * 0.01 >= 3.0:
+        if not started and k * 0.01 >= start_s:
             assert core.start_learning().accepted
             started = True
         job = core.pending_solve()
@@ -98,14 +97,9 @@ def test_algorithm2_learns_through_the_core_on_the_nonlinear_plant_from_v_and_ac
     for seed in range(3):
         core, results, s = _fly_learning(seed)
         assert core.modes.mode is AutopilotMode.HOLD_LEARNED, [r.reason for r in results]
-        Q, R = np.diag(s.q_diag), np.diag(s.r_diag)
-        M = m_bar(dm, s.observer_pole)
-        _, P = lqr_pi(augment(dm.A, dm.B, dm.C), Q, R)
-        J_star = float(np.trace(M.T @ P @ M))
-        J = output_feedback_cost(dm.A, dm.B, dm.C, core.filters.Af, core.filters.b,
-                                 core.gain.K, Q, R, M)
-        assert math.isfinite(J), f"seed {seed}: accepted but not stabilizing"
-        gaps.append((J - J_star) / J_star)
+        gap = cost_gap(dm, core.gain.K, s)
+        assert math.isfinite(gap), f"seed {seed}: accepted but not stabilizing"
+        gaps.append(gap)
     print("Algorithm 2 through the core, nonlinear plant: cost gaps",
           " ".join(f"{g:.2e}" for g in gaps))
     assert np.median(gaps) <= 1e-2
