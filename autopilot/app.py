@@ -7,6 +7,7 @@ owns no thread itself (the caller runs ``service.run()`` and stops it).
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -59,11 +60,19 @@ def build_autopilot(bus: Bus, vehicle: str, state_dir: str | Path, *,
         log.info("learned gain reloaded from %s", store.path("learned_gain"))
 
     reverting: list[bool] = []  # non-empty while a refused CTRL_BASELINE is put back
+    mirroring: list[bool] = []  # non-empty while SIM_ETA_DEG is set from the plant's status
 
     def on_param_change(name: str, value) -> None:
         # Read-only parameters are the autopilot's own outputs (learned gain, status);
         # telemetry rates belong to the MAVLink endpoint. Neither changes the control law.
         if params.definition(name).read_only or name.startswith("TEL_"):
+            return
+        if name == "SIM_ETA_DEG":
+            if mirroring:
+                return
+            outcome = service.request_trim_move(math.radians(float(value)))
+            if not outcome.accepted:  # said by the service; the parameter shows the plant's
+                _mirror_plant_eta(force=True)
             return
         if name == "CTRL_BASELINE":
             if reverting:
@@ -84,7 +93,21 @@ def build_autopilot(bus: Bus, vehicle: str, state_dir: str | Path, *,
         if not outcome.accepted:
             log.warning("parameter %s not applied now: %s", name, outcome.reason)
 
+    def _mirror_plant_eta(force: bool = False) -> None:
+        """SIM_ETA_DEG shows the plant's trim dihedral (it ramps during a move)."""
+        status = service.plant_status
+        if status is None or not math.isfinite(status.eta0_rad):
+            return
+        eta_deg = round(math.degrees(status.eta0_rad), 3)
+        if force or abs(eta_deg - float(params.get("SIM_ETA_DEG"))) > 0.005:
+            mirroring.append(True)
+            try:
+                params.set_internal("SIM_ETA_DEG", min(max(eta_deg, 0.0), 40.0))
+            finally:
+                mirroring.clear()
+
     params.add_listener(on_param_change)
+    service.tick_hooks.append(_mirror_plant_eta)
     app = Autopilot(service, params)
     if mavlink_plan is not None:
         from autopilot.mavlink.server import MavlinkServer

@@ -133,7 +133,7 @@ def design_q(q_diag, n: int) -> tuple[float, ...]:
     return q[:H_INDEX] + q[H_INDEX + 1:]
 
 
-FACTORY_Q_DIAG = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+FACTORY_Q_DIAG = (1.0, 1.0, 0.3, 1.0, 1.0, 1.0, 1.0, 1.0)
 FACTORY_R_DIAG = (100.0, 100.0)
 """The factory gain's weights: the parameters' defaults, fixed here so that changing the
 LQR_* parameters changes what is learned, not the gain a fresh vehicle flies."""

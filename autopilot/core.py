@@ -89,6 +89,10 @@ class ControlSettings:
     observer_pole: float = -5.0
     airspeed_min_ft_s: float = 15.0 / 0.3048
     airspeed_max_ft_s: float = 30.0 / 0.3048
+    setpoint_slew_ft_s2: float = 0.0
+    """How fast the speed reference moves to a new setpoint (0: at once). The flexible
+    wing swings with speed changes: at 5 deg a 1.5 m/s step moves the dihedral to
+    -15 deg for a moment, the same change over 15 s to about 1 deg."""
     steady_error_ft_s: float = 0.05
     steady_rate_ft_s2: float = 0.02
     steady_ratio: float = 1.0
@@ -208,6 +212,9 @@ class AutopilotCore:
         self._behaviour_K: np.ndarray | None = None
         """K0 while a run's first episode flies it (``learn_from_k0``), else None."""
         self.setpoint_ft_s = float(setpoint_ft_s)
+        """The speed asked for (a ground station's setpoint)."""
+        self.reference_ft_s = float(setpoint_ft_s)
+        """The speed flown to: moves to ``setpoint_ft_s`` at ``setpoint_slew_ft_s2``."""
         self.trim_setpoint_ft_s = float(setpoint_ft_s)
         """The speed K0 can hold (the trim it engaged at)."""
         self.filters = (RateDrivenFilters(A2_ORDER, N_CTRL, 1, settings.observer_pole,
@@ -276,6 +283,23 @@ class AutopilotCore:
         rms = np.sqrt(self._exc_sq / n) / self.s.excitation_rms
         if np.all(np.isfinite(rms)) and np.all(rms > 0):
             self.response_per_rms = rms
+
+    def start_learning(self, t_s: float | None = None) -> Outcome:
+        """Start a learning run: one episode from the gain in use (or from K0 with
+        ``learn_from_k0``), then ``refine_stages`` episodes each from the gain the previous
+        one learned. The run is one request: one progress, one final result."""
+        if self.manual:
+            return Outcome.denied("MANUAL: switch to GUIDED before learning")
+        ok, why = self.steady()
+        outcome = self.modes.request_learning(ok, why)
+        if outcome.accepted:
+            self.episodes += 1
+            self._stage = 0
+            self._run_applied = False
+            self._next_stage_t = None
+            self._behaviour_K = self.K0.copy() if self.s.learn_from_k0 else None
+            self._begin_episode()
+        return outcome
 
     @property
     def run_applied(self) -> bool:
@@ -453,6 +477,7 @@ class AutopilotCore:
             self.modes.sensors_ok()
             self._last_t = m.t_s
             self.tracking_error_ft_s = m.x[0] - self.setpoint_ft_s
+            self.reference_ft_s = float(m.x[0])  # re-engage at the speed flown
             return self._u.copy()
         if self._last_t is not None:
             dt = m.t_s - self._last_t
@@ -464,6 +489,8 @@ class AutopilotCore:
             self._u = m.u.copy()
             self._engaged = True
             self._prev = None
+            if self.s.setpoint_slew_ft_s2 > 0 and math.isfinite(m.x[0]):
+                self.reference_ft_s = float(m.x[0])  # and ramp from the speed flown
             if self.filters is not None:
                 # The filters run on the rates and start at rest (w = zeta' = 0): the
                 # parameterization x_p = M_u zeta_u + M_y zeta_y (Lemma 2) holds for
@@ -474,8 +501,9 @@ class AutopilotCore:
                 self._v_data_ft_s = float(m.x[0])
                 self._v_rate_last = float(m.x_dot[0])
         h = self._h()
-        e = m.x[0] - self.setpoint_ft_s
-        self.tracking_error_ft_s = e
+        self._move_reference(h)
+        e = m.x[0] - self.reference_ft_s
+        self.tracking_error_ft_s = m.x[0] - self.setpoint_ft_s
         Z_step = self._panel_samples(m, burst, e)
         z = Z_step[-1]
         if self.filters is not None:  # the control law uses the measured error
@@ -507,6 +535,16 @@ class AutopilotCore:
         self._prev = (m.step, Z_step[-1], exploring, m.u[idx].copy())
         return self._u.copy()
 
+    def _move_reference(self, h: float) -> None:
+        gap = self.setpoint_ft_s - self.reference_ft_s
+        slew = self.s.setpoint_slew_ft_s2
+        if gap == 0.0:
+            return
+        if not slew > 0 or abs(gap) <= slew * h:
+            self.reference_ft_s = self.setpoint_ft_s
+        else:
+            self.reference_ft_s += math.copysign(slew * h, gap)
+
     def _panel_samples(self, m: Measurement, burst: Burst | None, e: float) -> np.ndarray:
         """z (or z_bar) at the start of the step just ended, its sub-samples, and now.
 
@@ -518,7 +556,7 @@ class AutopilotCore:
         measured V carries rounding of its own (V = 68 ft/s against deviations of 1e-7).
         """
         ok = burst is not None and burst.matches(m)
-        v_cmd = self.setpoint_ft_s
+        v_cmd = self.reference_ft_s
         if self.filters is None:
             n = len(burst.airspeed_ft_s) if ok else 1
             Z = np.empty((n + 1, N_STATES + 1))

@@ -99,7 +99,7 @@ def _i(name, default, lo, hi, unit, text, ro=False) -> ParamDef:
 # the learned and with the model-based gain alike), with R = 100 I it settles in 4.3 s like
 # the state feedback. Algorithm 1 learns as well with it (cost gap 5e-8 over the bus).
 # Measured through the services (tests/integration/services).
-_Q_DEFAULTS = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+_Q_DEFAULTS = (1.0, 1.0, 0.3, 1.0, 1.0, 1.0, 1.0, 1.0)
 _R_DEFAULTS = (100.0, 100.0)
 _Q_UNITS = ("(ft/s^2)^-2", "(rad/s)^-2", "(ft/s)^-2", "(rad/s)^-2", "(rad/s^2)^-2", "(rad/s)^-2",
             "(rad/s^2)^-2", "(ft/s)^-2")
@@ -112,8 +112,18 @@ _K0_DEFAULTS = (0.006, 0.005)
 _K0_CLIMB_DEFAULTS = (0.0, 5e-4)
 
 PARAMETERS: tuple[ParamDef, ...] = (
-    _r("AS_MIN", 15.0, 5.0, 40.0, "m/s", "Lowest airspeed setpoint accepted"),
-    _r("AS_MAX", 30.0, 5.0, 60.0, "m/s", "Highest airspeed setpoint accepted"),
+    # The airframe's speed envelope at constant thrust (the velocity hold flies only the
+    # outer aileron and centre elevator; thrust stays at its engagement value), measured on
+    # the nonlinear VFA with the factory gain, 600 s at each setpoint from the trims at 0,
+    # 5, 10, 15 deg: from 20.73 to 22.5 m/s every setpoint is held with the surfaces inside
+    # their limits. Slower than the trim speed the dihedral folds (to -30 deg with the outer
+    # aileron on its -0.2 rad stop) at 0-5 deg already 0.1 m/s below; 23 m/s departs at
+    # 0 deg. Wider limits are the user's to set.
+    _r("AS_MIN", TRIM_AIRSPEED_M_S, 5.0, 40.0, "m/s", "Lowest airspeed setpoint accepted"),
+    _r("AS_MAX", 22.5, 5.0, 60.0, "m/s", "Highest airspeed setpoint accepted"),
+    # A setpoint is approached at this rate: the flexible wing swings with speed changes (at
+    # 5 deg a 1.5 m/s step takes the dihedral to 2 deg for a moment, at 0.2 m/s^2 to 3 deg).
+    _r("AS_SLEW", 0.2, 0.0, 10.0, "m/s/s", "Airspeed reference slew rate (0: steps)"),
     _r("AS_CRUISE", TRIM_AIRSPEED_M_S, 5.0, 60.0, "m/s",
        "Cruise airspeed (DO_CHANGE_SPEED -2 returns here); trim 68 ft/s"),
     *(_r(f"LQR_Q_{s}", q, 0.0, 1e6, u, f"LQR state weight Q[{k},{k}] on {s}' (eq. 16 cost)")
@@ -167,6 +177,9 @@ PARAMETERS: tuple[ParamDef, ...] = (
        True),
     _i("IRL_ITERS", 0, 0, 1000000, "", "Policy iterations of the last learning run", True),
     _r("IRL_ERR", 0.0, 0.0, 1e30, "", "Last run's convergence error ||P_i - P_i-1||", True),
+    # Simulation parameters (as ArduPilot SITL's SIM_*): forwarded to a simulated plant.
+    _r("SIM_ETA_DEG", 5.0, 0.0, 40.0, "deg",
+       "Simulated plant's trim dihedral: set to move it in flight"),
     _r("TEL_SYS_HZ", 1.0, 0.0, 50.0, "Hz", "SYS_STATUS stream rate (0 off)"),
     _r("TEL_HUD_HZ", 4.0, 0.0, 50.0, "Hz", "VFR_HUD stream rate (0 off)"),
     _r("TEL_ATT_HZ", 10.0, 0.0, 50.0, "Hz", "ATTITUDE stream rate (0 off)"),

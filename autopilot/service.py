@@ -31,14 +31,19 @@ from autopilot.learning.algorithm1 import solve_policy_iteration
 from autopilot.outcome import Outcome
 from autopilot.state_store import StateStore, StateStoreError
 from hfa_bus import (
+    AutopilotMode,
     AutopilotStatus,
     Bus,
     Delivery,
     DropCounter,
     Keys,
+    PlantStatus,
     SensorBurst,
     Sensors,
+    SimAction,
+    SimControl,
     publish_message,
+    subscribe_messages,
 )
 
 log = logging.getLogger("autopilot.service")
@@ -47,6 +52,8 @@ EPISODE_RECORD = "last_episode"
 STATUS_PERIOD_S = 0.5
 HOUSEKEEPING_PERIOD_S = 0.01
 """Period of the loop thread's timers (watchdog, solver hand-off, events, status)."""
+TRIM_ETA_RANGE_RAD = (0.0, math.radians(40.0))
+"""Trim dihedrals a simulated plant can move to (its trims exist from 0 to 40 deg)."""
 BURST_WAIT_S = 0.005
 """Longest wait for a step's ``SensorBurst`` after its ``Sensors`` (see ``_burst_for``)."""
 
@@ -127,6 +134,11 @@ class AutopilotService:
         self._token = bus.declare_liveliness(self.keys.alive_autopilot)
         self._plant_alive = False
         self._watch = bus.watch_liveliness(self.keys.alive_plant, self._on_plant_liveliness)
+        self.plant_status: PlantStatus | None = None
+        """The plant's latest ``PlantStatus`` (its trim dihedral, sync mode, watchdog)."""
+        self._plant_status_sub = subscribe_messages(bus, self.keys.plant_status, PlantStatus,
+                                                    self._on_plant_status)
+        self._sim_requests = 0
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="irl-solve")
         self._future: Future | None = None
         self._last_sensor_wall = -math.inf
@@ -157,6 +169,9 @@ class AutopilotService:
     def plant_alive(self) -> bool:
         return self._plant_alive
 
+    def _on_plant_status(self, msg: PlantStatus) -> None:
+        self.plant_status = msg
+
     # -- requests -----------------------------------------------------------------------
     def start_learning(self) -> Outcome:
         with self.lock:
@@ -164,13 +179,43 @@ class AutopilotService:
                 return Outcome.denied("no plant: learning needs live sensors")
             return self.core.start_learning()
 
+    def request_trim_move(self, eta_rad: float) -> Outcome:
+        """Ask a simulated plant to move its trim dihedral in flight (``SimControl``
+        ``SET_ETA``; ArduPilot SITL's SIM_* parameters do the same for its vehicle). The
+        plant ramps the airframe's configuration and the autopilot keeps flying; refused
+        while learning (the move would be in the data) or without a plant; a refusal is
+        also announced (STATUSTEXT)."""
+        outcome = self._trim_move_problem(eta_rad)
+        if not outcome.accepted:
+            self._emit(f"trim move refused: {outcome.reason}")
+            return outcome
+        self._sim_requests += 1
+        publish_message(self.bus, self.keys, SimControl(
+            self._sim_requests, self.last_time_ns, SimAction.SET_ETA, 0, float(eta_rad),
+            math.nan))
+        self._emit(f"trim dihedral {math.degrees(eta_rad):.2f} deg requested")
+        return Outcome.ok()
+
+    def _trim_move_problem(self, eta_rad: float) -> Outcome:
+        lo, hi = TRIM_ETA_RANGE_RAD
+        if not math.isfinite(eta_rad) or not lo <= eta_rad <= hi:
+            return Outcome.denied(f"trim dihedral must be in {math.degrees(lo):.0f}.."
+                                  f"{math.degrees(hi):.0f} deg")
+        with self.lock:
+            if self.core.modes.mode is AutopilotMode.LEARNING:
+                return Outcome.denied("learning: move the trim after it")
+        if not self._plant_alive and self.clock() - self._last_sensor_wall > 1.0:
+            return Outcome.denied("no plant")
+        return Outcome.ok()
+
     # -- loop ---------------------------------------------------------------------------
     def stop(self) -> None:
         self._stop.set()
 
     def close(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)
-        for h in (self._sensors, self._bursts, self._token, self._watch):
+        for h in (self._sensors, self._bursts, self._token, self._watch,
+                  self._plant_status_sub):
             h.close()
 
     def _emit(self, text: str) -> None:

@@ -5,7 +5,7 @@ with ``progress`` 0..100 while it learns and exactly one final ack (ACCEPTED: ga
 FAILED: rejected or stopped); the bar follows those acks and prints STATUSTEXT events above it.
 ``--autotune`` sends MAV_CMD_DO_AUTOTUNE_ENABLE (p1 = 1), which is acked at once; the end is
 then judged from the LRN_PHASE named value (or the mode leaving AUTOTUNE and IRL_STATUS).
-Afterwards the learned gain parameters ``IRL_K{row}_{col}`` are read and printed as the 2 x 7
+Afterwards the learned gain parameters ``IRL_K{row}_{col}`` are read and printed as the 2 x 8
 matrix K (rows: inputs, columns: augmented states) with ``IRL_STATUS``/``IRL_ITERS``/``IRL_ERR``.
 
 A timeout or Ctrl-C stops the run (DO_AUTOTUNE_ENABLE p1 = 0) and exits 1 / 130.
@@ -151,7 +151,7 @@ def format_bar(progress_pct: float, phase: int | None, elapsed_s: float,
 
 
 def gain_matrix(values: dict[str, float]) -> list[list[float]] | None:
-    """The 2 x 7 K from ``{IRL_Kr_c: value}``; None if any entry is missing."""
+    """The 2 x 8 K from ``{IRL_Kr_c: value}``; None if any entry is missing."""
     if any(name not in values for name in GAIN_PARAMS):
         return None
     return [[float(values[gain_param(r, c)]) for c in range(len(GAIN_COLS))]

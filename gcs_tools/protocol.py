@@ -43,9 +43,10 @@ PHASE_APPLIED = 4
 PHASE_REJECTED = 5
 ACTIVE_PHASES = frozenset({1, 2, 3})
 
-# Learned gain K (2 inputs x 7 augmented states) and its diagnostics, as parameters.
+# Learned gain K (2 inputs x 8 augmented states: the altitude is kept, its entry is the
+# climb rate h') and its diagnostics, as parameters.
 GAIN_ROWS = ("delta_ao", "delta_ec")
-GAIN_COLS = ("V", "alpha", "theta", "q", "eta", "eta_dot", "e_I")
+GAIN_COLS = ("V", "alpha", "h", "theta", "q", "eta", "eta_dot", "e_I")
 PARAM_STATUS = "IRL_STATUS"
 PARAM_ITERS = "IRL_ITERS"
 PARAM_ERR = "IRL_ERR"

@@ -31,7 +31,7 @@ GCS_PORT = 14550 + INSTANCE
 GCS2_PORT = 14551 + INSTANCE
 API_PORT = 14540 + INSTANCE
 TCP_PORT = 5760 + 10 * INSTANCE
-K_NAMES = [f"IRL_K{i}_{j}" for i in range(2) for j in range(7)]
+K_NAMES = [f"IRL_K{i}_{j}" for i in range(2) for j in range(8)]
 
 
 def _start(tmp_path, zenoh_port: int) -> Process:

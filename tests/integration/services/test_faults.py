@@ -89,7 +89,7 @@ def test_restarted_autopilot_flies_the_same_learned_gain(tmp_path):
         gcs.set_param("IRL_REFINE", 0)  # one episode is enough here
         ack = gcs.command(mavutil.mavlink.MAV_CMD_USER_1, timeout_s=240)
         assert ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED
-        names = [f"IRL_K{i}_{j}" for i in range(2) for j in range(7)]
+        names = [f"IRL_K{i}_{j}" for i in range(2) for j in range(8)]
         before = [gcs.get_param(n) for n in names]
         gcs.close()
         svc.autopilot.kill9()

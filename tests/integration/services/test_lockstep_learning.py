@@ -72,7 +72,7 @@ def test_learning_run_then_step_tracks_like_the_baseline(tmp_path):
         episode = json.loads((svc.state_dir / "last_episode.json").read_text())
         assert episode["applied"] and len(episode["data"]["delta_zz"]) >= 200
         assert len(episode["K_history"]) == episode["iterations"] + 1  # K_0 .. K_i
-        K = np.array([[gcs.get_param(gain_name(i, j)) for j in range(7)] for i in range(2)])
+        K = np.array([[gcs.get_param(gain_name(i, j)) for j in range(8)] for i in range(2)])
 
         dm = design_model(math.radians(5.0))
         system = augment(dm.A, dm.B, dm.C)
@@ -126,7 +126,7 @@ def test_algorithm2_learns_from_v_and_actuators_then_tracks_like_the_baseline(tm
         print(f"Algorithm 2 over the bus: ||K_bar - K_lqr M_bar|| / ||K_lqr M_bar|| = "
               f"{rel:.2e}, cost gap {gap:.2e}")
         assert math.isfinite(J) and gap <= 1e-2  # the learning issue's Algorithm 2 bar
-        K_view = np.array([[gcs.get_param(gain_name(i, j)) for j in range(7)]
+        K_view = np.array([[gcs.get_param(gain_name(i, j)) for j in range(8)]
                            for i in range(2)])
         assert np.linalg.norm(K_view - K_lqr) <= 0.05 * np.linalg.norm(K_lqr)
 

@@ -75,17 +75,17 @@ def test_bar_is_fixed_width_and_clamped():
     assert learn.format_bar(float("nan"), None, 0, width=4).startswith("[----]   0%")
 
 
-def test_gain_matrix_is_2_by_7_in_row_major_parameter_order():
+def test_gain_matrix_is_2_by_8_in_row_major_parameter_order():
     values = {name: float(i) for i, name in enumerate(GAIN_PARAMS)}
     k = learn.gain_matrix(values)
-    assert k[0] == [0, 1, 2, 3, 4, 5, 6] and k[1] == [7, 8, 9, 10, 11, 12, 13]
-    del values["IRL_K1_6"]
+    assert k[0] == list(range(8)) and k[1] == list(range(8, 16))
+    del values["IRL_K1_7"]
     assert learn.gain_matrix(values) is None
 
 
 def test_matrix_and_diagnostics_formatting():
     lines = learn.format_matrix([[0.01] * 7, [-2.5e-5] * 7])
-    assert lines[0].split() == ["V", "alpha", "theta", "q", "eta", "eta_dot", "e_I"]
+    assert lines[0].split() == ["V", "alpha", "h", "theta", "q", "eta", "eta_dot", "e_I"]
     assert lines[1].split() == ["delta_ao"] + ["0.01"] * 7
     assert lines[2].split() == ["delta_ec"] + ["-2.5e-05"] * 7
     text = learn.format_diagnostics({"IRL_STATUS": 4, "IRL_ITERS": 6, "IRL_ERR": 1.4e-8})
@@ -137,7 +137,7 @@ def test_learn_run_prints_texts_bar_and_matrix_and_exits_0():
     assert "learning finished: ACCEPTED" in text and "] 100%" in text
     assert "delta_ao" in text and "IRL_STATUS 4 (applied)" in text
     row = next(line for line in text.splitlines() if line.startswith("delta_ec"))
-    assert [float(v) for v in row.split()[1:]] == [round(0.1 * k, 10) for k in range(8, 15)]
+    assert [float(v) for v in row.split()[1:]] == [round(0.1 * k, 10) for k in range(9, 17)]
 
 
 def test_learn_final_failed_exits_1_with_reason(capsys):

@@ -19,11 +19,11 @@ def _result(msgs, cmd):
 
 
 def test_change_speed_is_acked_to_the_requester_and_applied(world):
-    msgs = world.api.command(CHANGE_SPEED, 1, 25.0, -1)  # MAVSDK's set_current_speed form
+    msgs = world.api.command(CHANGE_SPEED, 1, 22.0, -1)  # MAVSDK's set_current_speed form
     (ack,) = acks(msgs, CHANGE_SPEED)
     assert ack.result == mavlink.MAV_RESULT_ACCEPTED
     assert (ack.target_system, ack.target_component) == (245, 191)
-    assert world.vehicle.snapshot().airspeed_setpoint_m_s == 25.0
+    assert world.vehicle.snapshot().airspeed_setpoint_m_s == 22.0
 
 
 def test_ack_goes_only_to_the_requesting_peer(world):
@@ -45,10 +45,10 @@ def test_bad_speed_is_denied_and_changes_nothing(world, speed):
 
 
 def test_speed_minus_one_changes_nothing_and_minus_two_returns_to_cruise(world):
-    world.gcs.command(CHANGE_SPEED, 0, 25.0, 0, now_s=1.0)
+    world.gcs.command(CHANGE_SPEED, 0, 22.0, 0, now_s=1.0)
     assert _result(world.gcs.command(CHANGE_SPEED, 0, -1, 0, now_s=5.0),
                    CHANGE_SPEED) == mavlink.MAV_RESULT_ACCEPTED
-    assert world.vehicle.snapshot().airspeed_setpoint_m_s == 25.0
+    assert world.vehicle.snapshot().airspeed_setpoint_m_s == 22.0
     world.gcs.command(CHANGE_SPEED, 0, -2, 0, now_s=9.0)
     assert world.vehicle.snapshot().airspeed_setpoint_m_s == pytest.approx(20.7264)
 
@@ -66,18 +66,18 @@ def test_climb_speed_type_is_denied(world):
 
 def test_command_int_and_guided_change_speed_work(world):
     _, msgs = world.gcs.send(mavlink.MAVLink_command_int_message(
-        1, 1, 0, mavlink.MAV_CMD_GUIDED_CHANGE_SPEED, 0, 0, 0, 23.0, 1.0, 0, 0, 0, 0), 1.0)
+        1, 1, 0, mavlink.MAV_CMD_GUIDED_CHANGE_SPEED, 0, 0, 0, 22.0, 1.0, 0, 0, 0, 0), 1.0)
     assert _result(msgs, mavlink.MAV_CMD_GUIDED_CHANGE_SPEED) == mavlink.MAV_RESULT_ACCEPTED
-    assert world.vehicle.snapshot().airspeed_setpoint_m_s == 23.0
+    assert world.vehicle.snapshot().airspeed_setpoint_m_s == 22.0
 
 
 def test_retransmitted_command_is_acked_again_but_not_re_executed(world):
     for k in range(3):
-        msgs = world.api.command(CHANGE_SPEED, 1, 24.0, -1, now_s=1.0 + 0.2 * k)
+        msgs = world.api.command(CHANGE_SPEED, 1, 21.5, -1, now_s=1.0 + 0.2 * k)
         assert _result(msgs, CHANGE_SPEED) == mavlink.MAV_RESULT_ACCEPTED
-    assert [c for c in world.vehicle.calls if c[0] == "setpoint"] == [("setpoint", 24.0)]
+    assert [c for c in world.vehicle.calls if c[0] == "setpoint"] == [("setpoint", 21.5)]
     world.ep.tick(1.0 + DEDUP_WINDOW_S + 1.0)
-    world.api.command(CHANGE_SPEED, 1, 24.0, -1, now_s=1.0 + DEDUP_WINDOW_S + 1.0)
+    world.api.command(CHANGE_SPEED, 1, 21.5, -1, now_s=1.0 + DEDUP_WINDOW_S + 1.0)
     assert len([c for c in world.vehicle.calls if c[0] == "setpoint"]) == 2
 
 

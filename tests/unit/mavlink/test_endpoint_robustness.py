@@ -26,11 +26,11 @@ def test_random_and_mutated_frames_do_not_break_the_endpoint():
 def test_unsigned_commands_are_denied_while_signed_telemetry_flows():
     key = bytes(range(32))
     w = World(EndpointConfig(signing_key=key))
-    msgs = w.gcs.command(mavlink.MAV_CMD_DO_CHANGE_SPEED, 0, 25.0, 0)
+    msgs = w.gcs.command(mavlink.MAV_CMD_DO_CHANGE_SPEED, 0, 22.0, 0)
     assert acks(msgs)[0].result == mavlink.MAV_RESULT_DENIED
-    assert w.vehicle.snapshot().airspeed_setpoint_m_s != 25.0
+    assert w.vehicle.snapshot().airspeed_setpoint_m_s != 22.0
     _, pmsgs = w.gcs.send(mavlink.MAVLink_param_set_message(1, 1, b"AS_MAX", 28.0, 9), 1.0)
-    assert w.params.get("AS_MAX") == 30.0 and not of_type(pmsgs, "PARAM_VALUE")
+    assert w.params.get("AS_MAX") == 22.5 and not of_type(pmsgs, "PARAM_VALUE")
     # telemetry still flows, signed: a client with the key verifies it
     rx = Gcs(w.ep, "gcs", GCS_PEER)
     signing.enable(rx.rx, key, 0, 1.7e9, sign_outgoing=False)
@@ -58,9 +58,9 @@ def test_signed_commands_are_accepted():
     w = World(EndpointConfig(signing_key=key))
     signed = Gcs(w.ep, "gcs", GCS_PEER)
     signing.enable(signed.tx, key, 3, 1.7e9, sign_outgoing=True)
-    msgs = signed.command(mavlink.MAV_CMD_DO_CHANGE_SPEED, 0, 25.0, 0)
+    msgs = signed.command(mavlink.MAV_CMD_DO_CHANGE_SPEED, 0, 22.0, 0)
     assert acks(msgs)[0].result == mavlink.MAV_RESULT_ACCEPTED
-    assert w.vehicle.snapshot().airspeed_setpoint_m_s == 25.0
+    assert w.vehicle.snapshot().airspeed_setpoint_m_s == 22.0
 
 
 def test_key_file_forms(tmp_path):

@@ -23,12 +23,14 @@ def test_every_definition_fits_mavlink_and_is_typed():
         assert d.description
 
 
-def test_learned_gain_is_2x7_and_read_only():
+def test_learned_gain_is_2x8_and_read_only():
     for i in range(2):
-        for j in range(7):
+        for j in range(8):
             d = ParameterStore().definition(gain_name(i, j))
             assert d.read_only
-    assert gain_name(1, 6) == "IRL_K1_6"
+    assert gain_name(1, 7) == "IRL_K1_7"
+    with pytest.raises(KeyError):
+        ParameterStore().definition(gain_name(1, 8))
 
 
 def test_cruise_default_is_the_68_ft_s_trim():
@@ -73,16 +75,16 @@ def test_unchanged_set_does_not_notify():
     p = ParameterStore()
     seen = []
     p.add_listener(lambda n, v: seen.append(n))
-    r = p.set("AS_MAX", 30.0)
+    r = p.set("AS_MAX", 22.5)  # the default
     assert r.ok and not r.changed and seen == []
 
 
 def test_values_persist_and_reload(tmp_path):
     p = ParameterStore(StateStore(tmp_path))
     assert p.set("AS_MAX", 28.5).ok
-    assert p.set_internal(gain_name(1, 6), -0.25).ok
+    assert p.set_internal(gain_name(1, 7), -0.25).ok
     q = ParameterStore(StateStore(tmp_path))
-    assert q.get("AS_MAX") == 28.5 and q.get(gain_name(1, 6)) == -0.25
+    assert q.get("AS_MAX") == 28.5 and q.get(gain_name(1, 7)) == -0.25
     assert q.load_error == ""
 
 
@@ -91,7 +93,7 @@ def test_corrupt_file_keeps_defaults_reports_and_keeps_the_file(tmp_path):
     store.path("parameters").write_text("{not json", encoding="utf-8")
     p = ParameterStore(store)
     assert "corrupt" in p.load_error
-    assert p.get("AS_MAX") == 30.0
+    assert p.get("AS_MAX") == 22.5
     assert list(tmp_path.glob("parameters.corrupt-*.json"))
 
 
@@ -99,7 +101,7 @@ def test_out_of_bounds_stored_value_is_ignored_with_report(tmp_path):
     store = StateStore(tmp_path)
     store.save("parameters", {"version": 1, "values": {"AS_MAX": 1e9, "AS_MIN": 16.0}})
     p = ParameterStore(store)
-    assert p.get("AS_MAX") == 30.0 and p.get("AS_MIN") == 16.0
+    assert p.get("AS_MAX") == 22.5 and p.get("AS_MIN") == 16.0
     assert "AS_MAX" in p.load_error
 
 
@@ -109,7 +111,7 @@ def test_failed_write_keeps_the_old_value(tmp_path):
     p = ParameterStore(StateStore(blocker / "sub"))  # cannot create a directory under a file
     r = p.set("AS_MAX", 28.0)
     assert not r.ok and "not stored" in r.reason
-    assert p.get("AS_MAX") == 30.0
+    assert p.get("AS_MAX") == 22.5
 
 
 def test_docs_table_lists_every_parameter():
