@@ -96,7 +96,7 @@ class Run:
 
     def compose_argv(self, *args: str) -> list[str]:
         files = [a for f in self.files for a in ("-f", str(f))]
-        return ["docker-compose", "--no-ansi", "-p", self.project, *files, *args]
+        return ["docker-compose", "--ansi", "never", "-p", self.project, *files, *args]
 
 
 def say(text: str) -> None:
@@ -427,6 +427,7 @@ def run_stack(run: Run, mavlink_url: str) -> None:
             print_logs(run, exc.services)
             try:
                 down(run)
+                say("down after the failure: nothing left")
             except StackFailed as down_exc:
                 print(f"containers: also: {down_exc}", flush=True)
             raise
