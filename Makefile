@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: venv run test test-unit lint bench report clean
+.PHONY: venv run test test-containers test-unit lint bench report clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -17,9 +17,18 @@ venv: $(STAMP)
 run: $(STAMP)
 	$(PY) -m autopilot sitl $(ARGS)
 
+# The container part runs last, after the suite's own results: it needs podman, root and,
+# on a machine's first run, a base image build (about a minute).
 test: $(STAMP)
 	bash scripts/install-test-deps.sh
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q --ignore=tests/containers
+	$(MAKE) --no-print-directory test-containers
+
+# docker-compose.yml in real containers: podman offline (README "How CI runs it").
+test-containers: $(STAMP)
+	PY=$(PY) bash scripts/containers/prepare.sh
+	$(PY) scripts/containers/stack.py
+	HFA_CONTAINERS_PREPARED=1 $(PY) -m pytest -q tests/containers
 
 test-unit: $(STAMP)
 	$(PY) -m pytest -q tests/unit

@@ -7,9 +7,11 @@
 # Configuration by environment (shell or .env): HFA_VEHICLE, HFA_SYNC (realtime|lockstep),
 # HFA_PLANT_MODEL (nonlinear|linear), HFA_MEASUREMENT (full|output), HFA_ETA_DEG,
 # HFA_SENSOR_HZ, HFA_SPEED. Zenoh: every service is a client of the router.
-# Without a Docker engine, tests/integration/compose runs each service's command and
-# environment below as a local process (host names -> 127.0.0.1): keep commands in
-# exec form and configuration in `environment`.
+# Tested two ways without a Docker engine: `make test-containers` runs this file in real
+# containers on podman (with docker/offline/compose.yml: no image can be pulled there), and
+# tests/integration/compose runs each service's command and environment below as a local
+# process (host names -> 127.0.0.1): keep commands in exec form and configuration in
+# `environment`.
 
 x-zenoh-client: &zenoh-client
   HFA_VEHICLE: ${HFA_VEHICLE:-vfa1}

@@ -56,9 +56,14 @@ step "wheelhouse: $(ls wheelhouse/*.whl | wc -l) wheels"
 
 old_id=$(podman image inspect --format '{{ .Id }}' "$IMAGE" 2>/dev/null || true)
 # --network none: the build must not need the network (pip installs from the wheelhouse).
-podman build --quiet --network none --tag "$IMAGE" \
-    --build-arg BASE_IMAGE="$BASE_IMAGE" \
-    --build-arg PIP_NO_INDEX=1 --build-arg PIP_FIND_LINKS=/wheelhouse . >/dev/null
+build_log=$(mktemp)
+trap 'rm -f "$reqs" "$constraints" "$build_log"' EXIT
+if ! podman build --network none --tag "$IMAGE" \
+        --build-arg BASE_IMAGE="$BASE_IMAGE" \
+        --build-arg PIP_NO_INDEX=1 --build-arg PIP_FIND_LINKS=/wheelhouse . >"$build_log" 2>&1; then
+    tail -n 60 "$build_log" >&2
+    die "podman build of $IMAGE failed (last lines above)"
+fi
 new_id=$(podman image inspect --format '{{ .Id }}' "$IMAGE")
 # A rebuilt image leaves the previous one untagged; remove it unless something uses it.
 if [ -n "$old_id" ] && [ "$old_id" != "$new_id" ]; then

@@ -406,6 +406,7 @@ def run_stack(run: Run, mavlink_url: str) -> None:
         validate(run)
     check_engine(run)
     with api_service(run):
+        passed = False
         try:
             # A run killed before its `down` leaves containers that `up` would reuse.
             stale = containers(run)
@@ -421,18 +422,27 @@ def run_stack(run: Run, mavlink_url: str) -> None:
                     say(gcs_check(run))
                 with timed(run, f"gcs_tools learn over {mavlink_url}"):
                     print(learn(run, mavlink_url), flush=True)
+            passed = True
         except StackFailed as exc:
             print(f"container test FAILED: {exc}", flush=True)
             exc.reported = True
             print_logs(run, exc.services)
-            try:
-                down(run)
-                say("down after the failure: nothing left")
-            except StackFailed as down_exc:
-                print(f"containers: also: {down_exc}", flush=True)
             raise
+        finally:
+            if not passed:  # a failure, or interrupted (SIGINT/SIGTERM): clean up anyway
+                try:
+                    down(run)
+                    say("down after the failure: nothing left")
+                except StackFailed as down_exc:
+                    print(f"containers: also: {down_exc}", flush=True)
         with timed(run, "down, nothing left"):
             down(run)
+
+
+def _exit_on_sigterm(_signum: int, _frame: object) -> None:
+    # CI stops a run that overstays with SIGTERM: unwind through the `finally` blocks, so
+    # the containers go down and the API service is stopped by its PID.
+    raise SystemExit(143)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -450,6 +460,7 @@ def main(argv: list[str] | None = None) -> int:
             p.error(f"{path}: no such file")
     run = Run(files=[COMPOSE_FILE, OFFLINE_OVERRIDE, *(f.resolve() for f in args.override)],
               project=args.project, containers_conf=args.containers_conf.resolve())
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
     start = time.monotonic()
     try:
         run_stack(run, args.mavlink_url)

@@ -41,10 +41,12 @@ def compose_tool() -> str:
     return tool
 
 
-def run_compose(*args: str, compose_file: Path = COMPOSE_FILE) -> subprocess.CompletedProcess:
-    """``docker-compose -f FILE ARGS`` with a clean HFA_* environment (defaults apply)."""
+def run_compose(*args: str, compose_file: Path = COMPOSE_FILE,
+                overrides: tuple[Path, ...] = ()) -> subprocess.CompletedProcess:
+    """``docker-compose -f FILE [-f OVERRIDE]... ARGS`` with a clean HFA_* environment."""
     env = {k: v for k, v in os.environ.items() if not k.startswith("HFA_")}
-    return subprocess.run([compose_tool(), "-f", str(compose_file), *args], cwd=REPO, env=env,
+    files = [a for f in (compose_file, *overrides) for a in ("-f", str(f))]
+    return subprocess.run([compose_tool(), *files, *args], cwd=REPO, env=env,
                           capture_output=True, text=True, timeout=120)
 
 
@@ -55,10 +57,10 @@ def _tool_python(tool: str) -> str:
     return first[2:].strip().split()[0]
 
 
-def resolved_config(*profiles: str) -> dict:
-    """The compose file as resolved by ``docker-compose config`` (a dict)."""
+def resolved_config(*profiles: str, overrides: tuple[Path, ...] = ()) -> dict:
+    """The compose file (with ``overrides``) as resolved by ``docker-compose config``."""
     args = [a for p in profiles for a in ("--profile", p)]
-    out = run_compose(*args, "config")
+    out = run_compose(*args, "config", overrides=overrides)
     assert out.returncode == 0, out.stderr
     to_json = "import json, sys, yaml; json.dump(yaml.safe_load(sys.stdin), sys.stdout)"
     conv = subprocess.run([_tool_python(compose_tool()), "-c", to_json], input=out.stdout,

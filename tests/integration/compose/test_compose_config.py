@@ -88,4 +88,40 @@ def test_long_running_services_have_healthchecks_and_wait_for_healthy_dependenci
 def test_project_image_runs_the_repository_as_its_workdir():
     text = (REPO / "Dockerfile").read_text()
     assert "WORKDIR /app" in text and "COPY docker ./docker" in text
-    assert "FROM python:3.11" in text
+    # users build on python:3.11-slim; CI passes its offline base (scripts/containers)
+    assert "ARG BASE_IMAGE=python:3.11-slim" in text
+    assert text.count("FROM ${BASE_IMAGE}") == 2  # the build stage and the image
+
+
+OFFLINE_OVERRIDE = REPO / "docker" / "offline" / "compose.yml"
+
+
+def test_offline_override_changes_only_the_router_and_the_ulimits(config):
+    # make test-containers runs docker-compose.yml with this override: anything else it
+    # changed would be tested in place of what Docker users run.
+    offline = resolved_config("test", overrides=(OFFLINE_OVERRIDE,))
+    assert set(offline["services"]) == set(config["services"])
+    limits = {"nofile": {"soft": 1024, "hard": 4096}, "nproc": {"soft": 4096, "hard": 8192}}
+    for name, svc in offline["services"].items():
+        assert svc.pop("ulimits") == limits, name
+        if name == "zenoh-router":
+            assert svc.pop("image") == "hfa-sitl:latest"
+            assert svc.pop("command") == ["python", "-m", "hfa_bus", "router",
+                                          "--listen", "tcp/0.0.0.0:7447"]
+            assert svc.pop("healthcheck")["test"] == ["CMD", "python", "docker/healthcheck.py",
+                                                      "tcp", "127.0.0.1:7447"]
+            base = dict(config["services"][name])
+            for key in ("image", "command", "healthcheck"):
+                base.pop(key)
+            assert svc == base
+        else:
+            assert svc == config["services"][name], name
+    assert offline.get("networks") == config.get("networks")
+    assert offline["volumes"] == config["volumes"]
+
+
+def test_router_stand_in_listens_where_the_zenohd_config_does(config):
+    conf = zenoh.Config.from_file(str(REPO / "docker" / "zenoh-router.json5"))
+    offline = resolved_config(overrides=(OFFLINE_OVERRIDE,))
+    command = offline["services"]["zenoh-router"]["command"]
+    assert json.loads(conf.get_json("listen/endpoints")) == [command[command.index("--listen") + 1]]
