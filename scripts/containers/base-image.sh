@@ -32,6 +32,7 @@ command -v podman >/dev/null || die "podman is not installed (scripts/install-te
 command -v debootstrap >/dev/null || die "debootstrap is not installed (scripts/install-test-deps.sh)"
 
 # One build at a time on this machine (two checkouts may prepare at once).
+mkdir -p /run/lock
 exec 9>/run/lock/hfa-sitl-base-image.lock
 flock --timeout 900 9 || die "another base image build held the lock for 15 minutes"
 
