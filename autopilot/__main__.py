@@ -23,7 +23,6 @@ sys.setswitchinterval(0.0005)
 
 import argparse
 import logging
-import signal
 
 
 class _Parser(argparse.ArgumentParser):
@@ -72,11 +71,20 @@ def _endpoints(text: str) -> tuple[str, ...]:
     return tuple(e.strip() for e in text.split(",") if e.strip())
 
 
-def _serve(args, zconf) -> int:
+def install_stop_signals():
+    """SIGINT/SIGTERM stop the autopilot from a watcher thread (``hfa_bus.stopping``: a
+    handler that took the service's locks could hang for good). Left installed until the
+    process exits, so a late signal never meets Python's default handlers mid-cleanup."""
+    from hfa_bus.stopping import SERVICE_EXIT_AFTER_S, StopSignals
+
+    return StopSignals(exit_after_s=SERVICE_EXIT_AFTER_S, prog="python -m autopilot").install()
+
+
+def _serve(args, zconf, stops=None) -> int:
     from autopilot.app import build_autopilot
     from autopilot.mavlink.links import LinkPlan
     from autopilot.mavlink.signing import SigningKeyError, load_key
-    from hfa_bus import open_with_retry
+    from hfa_bus import BusOpenError, open_with_retry
 
     try:
         plan = None if args.no_mavlink else LinkPlan.for_instance(args.instance,
@@ -85,7 +93,12 @@ def _serve(args, zconf) -> int:
     except (ValueError, SigningKeyError) as exc:
         print(f"python -m autopilot: error: {exc}", file=sys.stderr)
         return 2
-    bus = open_with_retry(zconf, timeout_s=30.0)
+    stops = stops or install_stop_signals()
+    try:
+        bus = open_with_retry(zconf, timeout_s=30.0, should_stop=lambda: stops.requested)
+    except BusOpenError as exc:
+        print(f"python -m autopilot: {exc}", file=sys.stderr)
+        return 1
     try:
         app = build_autopilot(bus, args.vehicle, args.state_dir, model_path=args.model,
                               algorithm=args.algorithm, mavlink_plan=plan,
@@ -94,8 +107,7 @@ def _serve(args, zconf) -> int:
         bus.close()
         print(f"python -m autopilot: error: {exc}", file=sys.stderr)
         return 2
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: app.service.stop())
+    stops.add(app.service.stop)  # at once if a signal came during start-up
     if plan is not None:
         print(f"autopilot {args.vehicle}: MAVLink {plan.describe()}", flush=True)
     try:
@@ -126,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
         return _run(args)
     from autopilot.sitl import run_sitl
 
-    return run_sitl(args, _serve)
+    return run_sitl(args, _serve, install_stop_signals)
 
 
 if __name__ == "__main__":

@@ -12,6 +12,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
+PLANT_STOP_S = 1.5
+"""How long the emulator waits for its plant after SIGTERM before killing it."""
 CONNECT_HELP = """\
 HFA SITL is running (vehicle {vehicle}, algorithm {algorithm}). Connect with:
   gcs tools : python -m gcs_tools watch            (or: setpoint 22 / learn / params list)
@@ -34,8 +36,12 @@ def _die_with_parent() -> None:
         pass
 
 
-def run_sitl(args, serve) -> int:
+def run_sitl(args, serve, install_stop_signals) -> int:
+    """Start the plant child, then ``serve(args, zenoh_config, stops)`` the autopilot here;
+    the stop handlers are installed first, so a signal at any moment stops both."""
     from hfa_bus import ZenohConfig
+
+    stops = install_stop_signals()
 
     endpoint = f"tcp/127.0.0.1:{args.zenoh_port}"
     algorithm = args.algorithm or 1
@@ -46,14 +52,19 @@ def run_sitl(args, serve) -> int:
                  "--listen", endpoint]
     plant = subprocess.Popen(plant_cmd, preexec_fn=_die_with_parent
                              if sys.platform.startswith("linux") else None)
+    # On a stop signal the plant is told at once, so the two stop side by side (the
+    # emulator must be gone within 2 s, and each takes a few tenths under load).
+    stops.add(plant.terminate)
     print(CONNECT_HELP.format(vehicle=args.vehicle, algorithm=algorithm,
                               tcp=5760 + 10 * args.instance), flush=True)
     try:
-        return serve(args, ZenohConfig(connect=(endpoint,)))
+        return serve(args, ZenohConfig(connect=(endpoint,)), stops)
     finally:
         plant.terminate()
         try:
-            plant.wait(timeout=5)
+            # A plant stops in about 0.1 s; one that takes longer than this is stuck, and
+            # the emulator as a whole must be gone within 2 s of the signal (issue 12).
+            plant.wait(timeout=PLANT_STOP_S)
         except subprocess.TimeoutExpired:
             plant.kill()
             plant.wait()

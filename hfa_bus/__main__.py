@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hfa_bus router: {exc}", file=sys.stderr)
         return 2
     try:
-        serve_until_signal(config, lambda line: print(line, flush=True))
+        serve_until_signal(config, lambda line: print(line, flush=True), keep_handlers=True)
     except BusOpenError as exc:
         print(f"hfa_bus router: {exc}", file=sys.stderr)
         return 1

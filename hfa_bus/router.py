@@ -7,10 +7,10 @@ router mode and keeps it open until SIGINT or SIGTERM. Client sessions
 
 from __future__ import annotations
 
-import signal
 import threading
 from collections.abc import Callable, Sequence
 
+from hfa_bus.stopping import SERVICE_EXIT_AFTER_S, StopSignals
 from hfa_bus.zenoh_bus import DEFAULT_ENDPOINT, ZenohBus, ZenohConfig
 
 
@@ -29,17 +29,21 @@ def run_router(config: ZenohConfig, stop: threading.Event,
             pass
 
 
-def serve_until_signal(config: ZenohConfig, announce: Callable[[str], None] = print) -> None:
-    """Run a router until SIGINT or SIGTERM (main thread only)."""
+def serve_until_signal(config: ZenohConfig, announce: Callable[[str], None] = print, *,
+                       keep_handlers: bool = False) -> None:
+    """Run a router until SIGINT or SIGTERM (main thread only).
+
+    The previous signal handlers are put back afterwards unless ``keep_handlers`` (the
+    command line keeps them to its exit, so a late signal meets no default handler).
+    """
     stop = threading.Event()
-
-    def on_signal(_signum: int, _frame: object) -> None:
-        stop.set()
-
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    # The handler must not set the Event itself: the main thread may be inside its wait
+    # (see hfa_bus.stopping).
+    stops = StopSignals(exit_after_s=SERVICE_EXIT_AFTER_S, prog="hfa_bus router").install()
+    stops.add(stop.set)
     try:
         run_router(config, stop, lambda: announce(
             f"hfa_bus router listening on {', '.join(config.listen)}"))
     finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+        if not keep_handlers:
+            stops.uninstall()

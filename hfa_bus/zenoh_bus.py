@@ -245,19 +245,23 @@ class ZenohBus(Bus):
 def open_with_retry(config: ZenohConfig, timeout_s: float, *,
                     delivery: Delivery = Delivery.LOCKSTEP, retry_interval_s: float = 0.1,
                     clock: Callable[[], float] = time.monotonic,
-                    sleep: Callable[[float], None] = time.sleep) -> ZenohBus:
-    """Open a :class:`ZenohBus`, retrying for up to ``timeout_s`` (client before its router).
+                    sleep: Callable[[float], None] = time.sleep,
+                    should_stop: Callable[[], bool] = lambda: False) -> ZenohBus:
+    """Open a :class:`ZenohBus`, retrying for up to ``timeout_s`` (client before its router)
+    or until ``should_stop()`` (a stop signal while waiting for the router).
 
     Raises
     ------
     BusOpenError
-        Still failing after ``timeout_s``; the last zenoh error is chained.
+        Still failing after ``timeout_s`` (the last zenoh error is chained), or stopped.
     """
     deadline = clock() + timeout_s
     while True:
         try:
             return ZenohBus.open(config, delivery=delivery)
         except BusOpenError as exc:
+            if should_stop():
+                raise BusOpenError(f"stopped while waiting for the bus: {exc}") from exc
             if clock() + retry_interval_s > deadline:
                 raise BusOpenError(f"gave up after {timeout_s:g} s: {exc}") from exc
         sleep(retry_interval_s)

@@ -10,7 +10,6 @@ import argparse
 import logging
 import math
 import os
-import signal
 import sys
 
 from hfa_bus import MeasurementMode, PlantModel, SyncMode, ZenohConfig, open_with_retry
@@ -66,8 +65,8 @@ def config_from_args(args) -> PlantConfig:
 
 
 def run(args) -> int:
-    from hfa_bus import InvalidVehicleName, ZenohBus
-    from plant_sim.service import PlantService
+    from hfa_bus import BusOpenError, InvalidVehicleName, ZenohBus
+    from hfa_bus.stopping import SERVICE_EXIT_AFTER_S, StopSignals
 
     try:
         config = config_from_args(args)
@@ -76,11 +75,26 @@ def run(args) -> int:
     except (ValueError, InvalidVehicleName) as exc:
         print(f"python -m plant_sim run: error: {exc}", file=sys.stderr)
         return 2
+    # Before anything slow: a signal during start-up (the bus may wait for a router) must
+    # stop us too. Left installed until the process exits, so a late signal never meets
+    # Python's default handlers (KeyboardInterrupt in the middle of the cleanup).
+    stops = StopSignals(exit_after_s=SERVICE_EXIT_AFTER_S, prog="python -m plant_sim run")
+    stops.install()
+    from plant_sim.service import PlantService
+
     logging.basicConfig(level=logging.INFO, format="%(asctime)s plant %(levelname)s %(message)s")
-    bus: ZenohBus = open_with_retry(zconf, timeout_s=30.0)
-    service = PlantService(bus, config)
-    signal.signal(signal.SIGTERM, lambda *_: service.stop())
-    signal.signal(signal.SIGINT, lambda *_: service.stop())
+    try:
+        bus: ZenohBus = open_with_retry(zconf, timeout_s=30.0,
+                                        should_stop=lambda: stops.requested)
+    except BusOpenError as exc:
+        print(f"python -m plant_sim run: {exc}", file=sys.stderr)
+        return 1
+    try:
+        service = PlantService(bus, config)
+    except BaseException:
+        bus.close()
+        raise
+    stops.add(service.stop)  # from the watcher thread, never from the handler
     print(f"plant {config.vehicle}: {args.sync}, {args.model}, {args.measurement} sensors at "
           f"{args.sensor_hz:g} Hz, eta0 = {args.eta_deg:g} deg", flush=True)
     try:

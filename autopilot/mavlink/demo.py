@@ -7,7 +7,6 @@ SIGTERM (or ``--duration-s``). Exit 2 with a one-line message on bad arguments o
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import threading
 import time
@@ -20,6 +19,7 @@ from autopilot.mavlink.telemetry import Origin
 from autopilot.mavlink.vehicle import FakeVehicle, ThreadSafeVehicle
 from autopilot.parameters import ParameterStore
 from autopilot.state_store import StateStore
+from hfa_bus.stopping import SERVICE_EXIT_AFTER_S, StopSignals
 
 STEP_S = 0.02  # the fake vehicle runs at 50 Hz
 
@@ -60,8 +60,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"demo: cannot open links: {exc}", file=sys.stderr)
         return 2
     stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+    # Not stop.set in the handler: the loop below may be inside stop.wait (hfa_bus.stopping).
+    StopSignals(exit_after_s=SERVICE_EXIT_AFTER_S, prog="demo").install().add(stop.set)
     print(f"MAVLink demo (fake vehicle) up, {server.describe()}", flush=True)
     deadline = None if args.duration_s is None else time.monotonic() + args.duration_s
     next_step = time.monotonic()

@@ -16,11 +16,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import sys
 import threading
 from pathlib import Path
 
+from hfa_bus.stopping import SERVICE_EXIT_AFTER_S, StopSignals
 from hfa_bus.zenoh_bus import BusOpenError, ZenohConfig, open_with_retry
 
 PROG = "python -m hfa_bus.hil"
@@ -62,28 +62,25 @@ def _zenoh_config(args: argparse.Namespace) -> ZenohConfig:
                        listen=eps(args.listen, env.listen))
 
 
-def _stop_on_signals(stop) -> None:
-    for s in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(s, lambda *_: stop())
-
-
-def _record(args, bus, keys) -> int:
+def _record(args, bus, keys, stops) -> int:
     from hfa_bus.hil.recorder import record
 
     stop = threading.Event()
-    _stop_on_signals(stop.set)
+    stops.add(stop.set)
+    print(f"recording the plant of {keys.vehicle} for {args.seconds:g} s to {args.out}",
+          flush=True)
     counts = record(bus, keys, args.seconds, args.out, stop=stop)
     print(f"recorded {', '.join(f'{n} {k}' for k, n in counts.items())} to {args.out}",
           flush=True)
     return 0 if counts.get("Sensors") else 1
 
 
-def _replay(args, bus, keys, records) -> int:
+def _replay(args, bus, keys, records, stops) -> int:
     from hfa_bus.hil.recording import write_recording
     from hfa_bus.hil.replay import ReplayStub
 
     stub = ReplayStub(bus, keys, records, speed=args.speed, lockstep=args.lockstep)
-    _stop_on_signals(stub.stop)
+    stops.add(stub.stop)
     try:
         if args.wait_for is not None:
             print(f"waiting for {keys.alive(args.wait_for)}", flush=True)
@@ -104,12 +101,12 @@ def _replay(args, bus, keys, records) -> int:
     return 0
 
 
-def _device(args, bus) -> int:
+def _device(args, bus, stops) -> int:
     from hfa_bus.hil.device_template import BridgeConfig, DeviceBridge, LagDevice
 
     config = BridgeConfig(vehicle=args.vehicle, sensor_hz=args.sensor_hz)
     bridge = DeviceBridge(bus, config, LagDevice(dt_s=1.0 / config.sensor_hz))
-    _stop_on_signals(bridge.stop)
+    stops.add(bridge.stop)
     if args.seconds is not None:
         timer = threading.Timer(args.seconds, bridge.stop)
         timer.daemon = True
@@ -147,17 +144,23 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, InvalidVehicleName, RecordingError, OSError) as exc:
         print(f"{PROG} {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    # The handlers only note the signal; a watcher thread calls the stop (see
+    # hfa_bus.stopping). Installed before the bus opens (it may wait for a router) and left
+    # in place to the exit. No forced exit for the recorder: it saves after the stop, and a
+    # long recording is worth the wait.
+    stops = StopSignals(exit_after_s=None if args.command == "record" else SERVICE_EXIT_AFTER_S,
+                        prog=f"{PROG} {args.command}").install()
     try:
-        bus = open_with_retry(config, timeout_s=30.0)
+        bus = open_with_retry(config, timeout_s=30.0, should_stop=lambda: stops.requested)
     except BusOpenError as exc:
         print(f"{PROG} {args.command}: {exc}", file=sys.stderr)
         return 1
     try:
         if args.command == "record":
-            return _record(args, bus, keys)
+            return _record(args, bus, keys, stops)
         if args.command == "replay":
-            return _replay(args, bus, keys, records)
-        return _device(args, bus)
+            return _replay(args, bus, keys, records, stops)
+        return _device(args, bus, stops)
     finally:
         bus.close()
 

@@ -27,6 +27,10 @@ class EntryPoint:
     """A line of its output that says it is up (handlers installed, loop running)."""
     children: int = 0
     """How many child processes it runs while up."""
+    clean_rc: int = 0
+    """Its exit status after a clean stop (the recorder exits 1 when it heard nothing)."""
+    done: str = ""
+    """A line of its output that only a clean stop prints (empty: none to check)."""
 
 
 def free_tcp_port() -> int:
@@ -75,12 +79,14 @@ def entry_point(name: str, tmp: Path, recording: Path | None = None) -> EntryPoi
     if name == "hil record":
         return EntryPoint(name, ("-m", "hfa_bus.hil", "record", "--vehicle", vehicle,
                                  "--seconds", "3600", "--out", str(tmp / "rec.hfar"),
-                                 "--listen", ep), "recording")
+                                 "--listen", ep), "recording", clean_rc=1,
+                          done="recorded 0 Sensors")
     if name == "hil replay":
         if recording is None:
             recording = write_replay_recording(tmp / "replay.hfar")
         return EntryPoint(name, ("-m", "hfa_bus.hil", "replay", "--in", str(recording),
-                                 "--vehicle", vehicle, "--listen", ep), "replaying")
+                                 "--vehicle", vehicle, "--listen", ep), "replaying",
+                          done="published")
     if name == "hil device":
         return EntryPoint(name, ("-m", "hfa_bus.hil", "device", "--vehicle", vehicle,
                                  "--listen", ep), "device template on")

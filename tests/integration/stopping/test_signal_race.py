@@ -4,7 +4,7 @@ holds a lock (the plant hung for good in ``Event.set`` called from its SIGTERM h
 Each entry point runs under ``signal_storm``: once up, every condition its main thread
 enters gets a signal delivered with the lock held, and signals keep coming every
 millisecond. A handler that takes a ``threading`` lock deadlocks there every time; the
-process must instead exit cleanly (status 0) within the 2 s budget of issue 12 (plus the
+process must instead exit cleanly (its normal status and last words) within the 2 s budget of issue 12 (plus the
 storm's own overhead, bounded here at 3 s).
 """
 
@@ -52,22 +52,23 @@ def test_a_storm_of_signals_at_the_worst_moments_stops_the_entry_point_cleanly(t
     ep = entry_point(name, tmp_path, recording)
     proc = subprocess.Popen(
         [sys.executable, "-m", "tests.integration.stopping.signal_storm", "--deadline",
-         str(DEADLINE_S), *ep.argv[1:]], cwd=REPO, stdout=subprocess.DEVNULL,
+         str(DEADLINE_S), *ep.argv[1:]], cwd=REPO, stdout=subprocess.PIPE,
         stderr=subprocess.PIPE, text=True)
     try:
         armed, head = _read_until(proc, "STORM ARMED", 60.0)
         assert armed, f"the storm never armed: rc={proc.poll()}\n{head[-3000:]}"
         t_armed = time.monotonic()
         try:
-            _, rest = proc.communicate(timeout=DEADLINE_S + 5.0)
+            out, rest = proc.communicate(timeout=DEADLINE_S + 5.0)
         except subprocess.TimeoutExpired:
             proc.kill()
-            rest, _ = proc.communicate(timeout=10)
+            out, rest = proc.communicate(timeout=10)
         took = time.monotonic() - t_armed
         err = head + rest
         print(f"{name}: exited {took:.2f} s after the storm began, rc={proc.returncode}; "
               f"{err.strip().splitlines()[-1]}")
-        assert proc.returncode == 0, f"rc={proc.returncode} after {took:.1f} s:\n{err[-6000:]}"
+        assert proc.returncode == ep.clean_rc and ep.done in out, \
+            f"rc={proc.returncode} after {took:.1f} s:\n{out[-2000:]}\n{err[-6000:]}"
         assert took <= STOP_BUDGET_S, f"{took:.2f} s to stop:\n{err[-3000:]}"
         sent = int(err.split("STORM SENT ")[1].split()[0])
         assert sent >= 1
