@@ -142,4 +142,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from hfa_bus.stopping import exit_process
+
+    exit_process(main())  # without Python's module teardown: a bounded stop (see there)

@@ -29,6 +29,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterable
+from typing import NoReturn
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 SERVICE_EXIT_AFTER_S = 5.0
@@ -171,3 +172,23 @@ class StopSignals:
             os.write(2, msg.encode())
         finally:
             os._exit(1)
+
+
+def exit_process(code: int | None) -> NoReturn:
+    """End a service process once it has cleaned up: run the ``atexit`` functions, flush
+    stdout and stderr, and leave with ``os._exit(code)``, skipping Python's module teardown.
+
+    Tearing every module down (numba, llvmlite, numpy, zenoh) took 0.15-0.4 s of a plant
+    stop that is otherwise 20 ms on an idle machine, and over a second on this loaded
+    2-core one (issue 12 asks for 2 s). By then the service has closed its bus and files;
+    non-daemon threads (an unfinished learning solve) are not waited for.
+    """
+    try:
+        atexit._run_exitfuncs()  # logging.shutdown, StopSignals, anything registered
+    finally:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):  # closed, or a reader that went away
+                pass
+        os._exit(int(code or 0))
