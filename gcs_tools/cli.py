@@ -57,6 +57,10 @@ def add_link_arguments(p: argparse.ArgumentParser) -> None:
                    help="seconds to wait for the vehicle's heartbeat (default %(default)s)")
     p.add_argument("--source-system", type=int, default=255, metavar="ID",
                    help="our MAVLink system id (default 255, a GCS)")
+    p.add_argument("--signing-key", default=None, metavar="FILE",
+                   help="MAVLink 2 signing: sign everything sent, believe only signed "
+                        "replies. FILE holds 64 hex digits, 32 raw bytes or a passphrase "
+                        "(as MAVProxy's `signing key`); the autopilot's --signing-key file")
 
 
 def parse(p: argparse.ArgumentParser, argv: list[str] | None) -> argparse.Namespace:
@@ -83,10 +87,16 @@ def with_link(prog: str, args: argparse.Namespace, body, connect=None) -> int:
     ``connect`` defaults to :func:`gcs_tools.link.connect` (tests pass a fake).
     """
     from gcs_tools import link as link_mod
+    from gcs_tools import signing
 
     connect = connect or link_mod.connect
+    try:  # a bad key file is bad input: exit 2, nothing sent
+        key = signing.load_key(args.signing_key) if args.signing_key else None
+    except signing.SigningKeyError as exc:
+        return usage_error(prog, exc)
     try:
-        lk = connect(args.connect, args.heartbeat_timeout, args.source_system)
+        lk = connect(args.connect, args.heartbeat_timeout, args.source_system,
+                     signing_key=key)
     except link_mod.LinkError as exc:
         return fail(prog, str(exc))
     try:

@@ -12,6 +12,7 @@ command logic runs in unit tests against a scripted fake link.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 
@@ -36,10 +37,15 @@ def is_vehicle_heartbeat(msg) -> bool:
 
 
 class Link:
-    """An open connection to one vehicle (built by :func:`connect`)."""
+    """An open connection to one vehicle (built by :func:`connect`).
 
-    def __init__(self, conn, heartbeat, clock: Callable[[], float] = time.monotonic):
+    ``signed``: every message sent is signed and only verified messages are received.
+    """
+
+    def __init__(self, conn, heartbeat, clock: Callable[[], float] = time.monotonic,
+                 signed: bool = False):
         self._conn = conn
+        self.signed = signed
         self.clock = clock
         self.heartbeat = heartbeat
         self.target_system = heartbeat.get_srcSystem()
@@ -79,6 +85,8 @@ class Link:
                 raise LinkError(f"receive failed: {exc}") from exc
             if msg is None or msg.get_type() == "BAD_DATA":
                 continue
+            if self.signed and not msg.get_signed():
+                continue  # an unsigned heartbeat (see _unsigned_heartbeat_only): not believed
             if msg.get_srcSystem() != self.target_system:
                 continue
             if is_vehicle_heartbeat(msg) and msg.get_srcComponent() == self.target_component:
@@ -100,12 +108,30 @@ def _send_gcs_heartbeat(conn) -> None:
         pass  # udpin before the vehicle spoke: nowhere to send yet
 
 
+def _unsigned_heartbeat_only(_mav, msg_id: int) -> bool:
+    # With a key, pymavlink drops what does not verify unless this says otherwise. A
+    # HEARTBEAT is let through (marked unsigned) only so that connect() can tell "the
+    # vehicle signs with another key, or not at all" from "no vehicle"; nothing unsigned
+    # is acted on.
+    return msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT
+
+
 def connect(url: str, heartbeat_timeout_s: float = 5.0, source_system: int = 255,
             source_component: int = GCS_COMPONENT,
-            clock: Callable[[], float] = time.monotonic) -> Link:
-    """Open ``url`` and wait for a vehicle heartbeat; LinkError / NoVehicleError otherwise."""
+            clock: Callable[[], float] = time.monotonic, *,
+            signing_key: bytes | None = None) -> Link:
+    """Open ``url`` and wait for a vehicle heartbeat; LinkError / NoVehicleError otherwise.
+
+    With ``signing_key`` (32 bytes) every message sent is MAVLink 2 signed (pymavlink's
+    ``setup_signing``) and only a heartbeat signed with that key counts.
+    """
     from pymavlink import mavutil  # here only: it carries global dialect/protocol state
 
+    if signing_key is not None:
+        # Signing is MAVLink 2 only, and mavutil replaces its codec object (losing the
+        # signing set-up) when it switches to 2 on the first MAVLink 2 frame it hears; so
+        # start in 2, the way mavutil itself records the switch.
+        os.environ["MAVLINK20"] = "1"
     if not any(url.startswith(p) for p in ("udpin:", "udpout:", "udp:", "tcp:", "tcpin:")):
         raise LinkError(f"unsupported connection {url!r} (use udpin:, udpout: or tcp:)")
     try:
@@ -114,8 +140,13 @@ def connect(url: str, heartbeat_timeout_s: float = 5.0, source_system: int = 255
                                           dialect="ardupilotmega", autoreconnect=False)
     except (OSError, ValueError) as exc:
         raise LinkError(f"cannot open {url}: {exc}") from exc
+    signed = signing_key is not None
+    if signed:
+        conn.setup_signing(signing_key, sign_outgoing=True,
+                           allow_unsigned_callback=_unsigned_heartbeat_only)
     deadline = clock() + heartbeat_timeout_s
     last_sent = -1e9
+    unverified = 0
     try:
         while clock() < deadline:
             if clock() - last_sent >= GCS_HEARTBEAT_PERIOD_S:
@@ -124,11 +155,18 @@ def connect(url: str, heartbeat_timeout_s: float = 5.0, source_system: int = 255
             msg = conn.recv_match(type="HEARTBEAT", blocking=True,
                                   timeout=max(0.01, min(0.25, deadline - clock())))
             if msg is not None and is_vehicle_heartbeat(msg):
-                link = Link(conn, msg, clock)
+                if signed and not msg.get_signed():
+                    unverified += 1
+                    continue
+                link = Link(conn, msg, clock, signed)
                 link._last_gcs_heartbeat_s = last_sent
                 return link
     except OSError as exc:
         conn.close()
         raise LinkError(f"{url}: {exc}") from exc
     conn.close()
+    if unverified:
+        raise NoVehicleError(
+            f"{unverified} vehicle heartbeats on {url} in {heartbeat_timeout_s:g} s, none "
+            f"signed with this key: is the vehicle set up with the same signing key?")
     raise NoVehicleError(f"no vehicle heartbeat on {url} within {heartbeat_timeout_s:g} s")

@@ -100,13 +100,15 @@ def connect_to(link: FakeLink):
     """A ``connect`` replacement for the commands' ``main(argv, connect=...)``."""
     calls = []
 
-    def connect(url, heartbeat_timeout_s, source_system):
+    def connect(url, heartbeat_timeout_s, source_system, signing_key=None):
         calls.append(url)
+        connect.keys.append(signing_key)
         return link
 
     connect.calls = calls
+    connect.keys = []
     return connect
 
 
-def never_connect(url, heartbeat_timeout_s, source_system):
+def never_connect(url, heartbeat_timeout_s, source_system, signing_key=None):
     raise AssertionError("bad input must be rejected before connecting")
