@@ -112,6 +112,11 @@ def test_signed_commands_work_and_unsigned_ones_are_refused_with_telemetry_flowi
         r = _gcs("setpoint", "21", "--heartbeat-timeout", "3", key=tmp_path / "missing")
         outputs.append(r.stdout + r.stderr)
         assert r.returncode == 2 and "cannot read signing key" in r.stderr
+        wrong = tmp_path / "wrong.key"
+        wrong.write_text("not-the-passphrase")
+        r = _gcs("setpoint", "21", "--heartbeat-timeout", "3", key=wrong)
+        outputs.append(r.stdout + r.stderr)
+        assert r.returncode == 1 and "none signed with this key" in r.stderr, r.stderr
 
         # -- MAVProxy: refused without the key, obeyed after `signing key` ---------------
         mp = MavproxySession(f"udpin:127.0.0.1:{GCS2_PORT}", str(tmp_path))
