@@ -155,6 +155,10 @@ class AutopilotService:
         self._pool.shutdown(wait=False, cancel_futures=True)
         for h in (self._sensors, self._bursts, self._token, self._watch):
             h.close()
+        # What the bus brought in, for the post-mortem: malformed payloads are only counted
+        # (and logged at most every 5 s) while running.
+        for drops in (self.sensor_drops, self.burst_drops):
+            log.info("bus payloads %s", drops.summary())
 
     def _emit(self, text: str) -> None:
         self.event_log.append(text)

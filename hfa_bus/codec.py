@@ -346,3 +346,12 @@ class DropCounter:
         """All drops so far."""
         with self._lock:
             return sum(self._counts.values())
+
+    def summary(self) -> str:
+        """One line: ``<name>: 12 accepted, 3 rejected (bad_magic 2, too_short 1)``."""
+        with self._lock:
+            counts = {r.value: n for r, n in self._counts.items() if n}
+            accepted = self.accepted
+        rejected = sum(counts.values())
+        detail = f" ({', '.join(f'{r} {n}' for r, n in counts.items())})" if counts else ""
+        return f"{self.name or '?'}: {accepted} accepted, {rejected} rejected{detail}"

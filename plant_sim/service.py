@@ -94,7 +94,9 @@ class PlantService:
             self._commands = MessageQueue(bus, self.keys.actuator_cmd, ActuatorCommand,
                                           self._command_drops)
             self._command_handle = None
-        self._controls = MessageQueue(bus, self.keys.sim_control, SimControl)
+        self._control_drops = DropCounter(self.keys.sim_control)
+        self._controls = MessageQueue(bus, self.keys.sim_control, SimControl,
+                                      self._control_drops)
         self._token = bus.declare_liveliness(self.keys.alive_plant)
         self._last_status_wall = -math.inf
         self._last_watchdog = None
@@ -112,6 +114,10 @@ class PlantService:
         for h in (self._commands, self._command_handle, self._controls, self._token):
             if h is not None:
                 h.close()
+        # What the bus brought in, for the post-mortem: malformed payloads are only counted
+        # (and logged at most every 5 s) while running.
+        for drops in (self._command_drops, self._control_drops):
+            log.info("bus payloads %s", drops.summary())
 
     # -- publishing -------------------------------------------------------------------
     def _publish_step(self) -> None:

@@ -169,6 +169,17 @@ def test_drop_counter_logs_first_drop_then_at_most_once_per_interval(caplog):
     assert drops.counts[DecodeReason.TOO_SHORT] == 51
 
 
+def test_drop_counter_summary_is_one_line_with_the_reasons_seen():
+    drops = DropCounter("hfa/x/@v1/actuator_cmd", logger=logging.getLogger("test.quiet"))
+    assert drops.summary() == "hfa/x/@v1/actuator_cmd: 0 accepted, 0 rejected"
+    drops.decode(GOOD, ActuatorCommand)
+    drops.decode(b"junk")
+    drops.decode(b"junk")
+    drops.decode(b"XXXX" + GOOD[4:], ActuatorCommand)
+    assert drops.summary() == ("hfa/x/@v1/actuator_cmd: 1 accepted, 3 rejected "
+                               "(too_short 2, bad_magic 1)")
+
+
 def test_status_counters_round_trip_at_uint64_extremes():
     msg = PlantStatus(step=0, time_ns=0, sync_mode=0, model=1, watchdog=2, paused=1,
                       eta0_rad=0.0873, speed_factor=1.0, sensor_period_ns=10_000_000,
