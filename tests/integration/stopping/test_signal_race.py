@@ -4,8 +4,8 @@ holds a lock (the plant hung for good in ``Event.set`` called from its SIGTERM h
 Each entry point runs under ``signal_storm``: once up, every condition its main thread
 enters gets a signal delivered with the lock held, and signals keep coming every
 millisecond. A handler that takes a ``threading`` lock deadlocks there every time; the
-process must instead exit cleanly (its normal status and last words) within the 2 s budget of issue 12 (plus the
-storm's own overhead, bounded here at 3 s).
+process must instead exit cleanly (its normal status and last words) within the 2 s budget
+of issue 12 (plus the storm's own overhead, bounded here at 3 s).
 """
 
 from __future__ import annotations
