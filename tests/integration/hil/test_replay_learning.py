@@ -134,6 +134,7 @@ def test_replay_stub_drives_the_autopilot_through_a_learning_episode(spawn, tmp_
         recorder = spawn(["-m", "hfa_bus.hil", "record", "--vehicle", VEHICLE, "--seconds",
                           str(EPISODE_DEADLINE_S + 30), "--out", str(recording),
                           "--mode", "client", "--connect", plant_ep])
+        assert recorder.wait_line(60).startswith("recording the plant of")
         time.sleep(2.0)  # steady flight in the recording before the episode starts
         start_sim_ns = watch.sim_ns
         start_learning(tcp_port)
