@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hfa_bus router: {exc}", file=sys.stderr)
         return 2
     try:
-        serve_until_signal(config, lambda line: print(line, flush=True))
+        serve_until_signal(config, lambda line: print(line, flush=True), keep_handlers=True)
     except BusOpenError as exc:
         print(f"hfa_bus router: {exc}", file=sys.stderr)
         return 1
@@ -85,4 +85,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from hfa_bus.stopping import exit_process
+
+    exit_process(main())  # without Python's module teardown: a bounded stop (see there)
