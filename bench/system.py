@@ -39,6 +39,8 @@ from hfa_bus import (
 from hfa_bus.units import M_TO_FT
 
 REPO = Path(__file__).resolve().parents[1]
+TEXT_AFTER_ACK_S = 0.3
+"""A refusal's STATUSTEXT follows its COMMAND_ACK: how long to listen for it."""
 
 
 def free_tcp_port() -> int:
@@ -146,6 +148,8 @@ class Gcs:
         if self.hb is None:
             raise AssertionError("no heartbeat from the autopilot")
         self.target = (self.m.target_system, self.m.target_component)
+        self.texts: list[str] = []
+        """STATUSTEXTs seen while waiting for acks (the reasons of refusals)."""
 
     def command(self, command: int, *params: float, timeout_s: float = 5.0,
                 final: bool = True):
@@ -154,13 +158,27 @@ class Gcs:
         self.m.mav.command_long_send(*self.target, command, 0, *p)
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            ack = self.m.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.5)
+            ack = self.m.recv_match(type=["COMMAND_ACK", "STATUSTEXT"], blocking=True,
+                                    timeout=0.5)
+            if ack is not None and ack.get_type() == "STATUSTEXT":
+                self.texts.append(ack.text)
+                continue
             if ack is None or ack.command != command:
                 continue
             if final and ack.result == mavutil.mavlink.MAV_RESULT_IN_PROGRESS:
                 continue
+            if ack.result != mavutil.mavlink.MAV_RESULT_ACCEPTED:
+                self._collect_texts(TEXT_AFTER_ACK_S)  # the reason follows the ack
             return ack
         raise AssertionError(f"no final ack for command {command} in {timeout_s} s")
+
+    def _collect_texts(self, duration_s: float) -> None:
+        deadline = time.monotonic() + duration_s
+        while time.monotonic() < deadline:
+            msg = self.m.recv_match(type="STATUSTEXT", blocking=True,
+                                    timeout=max(deadline - time.monotonic(), 0.01))
+            if msg is not None:
+                self.texts.append(msg.text)
 
     def set_param(self, name: str, value: float, timeout_s: float = 5.0) -> float:
         self.m.mav.param_set_send(*self.target, name.encode(), float(value),

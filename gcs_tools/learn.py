@@ -222,6 +222,11 @@ class ProgressDisplay:
             self._bar_shown = False
 
 
+STEADY_RETRY_S = 2.0
+"""While the vehicle refuses with "not steady", ask again this often (within --timeout)."""
+STEADY_NOTE_S = 10.0
+
+
 # --- command line ----------------------------------------------------------------------------
 def build_parser():
     p = cli.parser(PROG, __doc__.splitlines()[0])
@@ -260,6 +265,20 @@ def run(link, args, out=None) -> int:
             display.text(line)
 
     first = acks.run_command(link, command, (1.0,), args.ack_timeout, on_message=seen)
+    # An autopilot that is not steady yet (just started, just moved, a setpoint change) says
+    # so and refuses; waiting for it is what a user would do by hand.
+    said = -math.inf
+    while (first.result == mavlink.MAV_RESULT_DENIED and "not steady" in first.reason
+           and link.clock() - t0 + STEADY_RETRY_S < args.timeout):
+        if link.clock() - said >= STEADY_NOTE_S:
+            display.text(f"waiting for steady flight ({first.reason})")
+            said = link.clock()
+        until = link.clock() + STEADY_RETRY_S
+        while link.clock() < until:
+            msg = link.recv(min(0.25, max(until - link.clock(), 0.0)))
+            if msg is not None:
+                seen(msg)
+        first = acks.run_command(link, command, (1.0,), args.ack_timeout, on_message=seen)
     if first.result is None or not (first.accepted or first.in_progress):
         return cli.fail(PROG, f"learning not started: {first.describe()}")
     if args.autotune:
