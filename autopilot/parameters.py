@@ -147,8 +147,13 @@ PARAMETERS: tuple[ParamDef, ...] = (
     # 228 unknowns need the phugoid (0.75 rad/s) in the data and several of its periods:
     # from 0.2 rad/s over 41.6 s the data condition drops from ~2e9 (20.8 s) to ~6e7 and
     # the cost gaps from 1e-4..6e-2 (one seed rejected) to 2e-7..5e-5; from 2 rad/s one
-    # seed in five is rejected.
-    _r("IRL_A2_WINDOW", 41.6, 1.0, 240.0, "s", "Algorithm 2 data window N*dT"),
+    # seed in five is rejected. Repeated runs (20 in a row from the gain in use) need more:
+    # the 6th-order filters cannot represent the altitude (with 7th-order ones the data are
+    # singular, condition 2e15: h is barely observable from V), and its effect biases each
+    # run by an amount that depends on the excitation; the linear plant with the h column
+    # zeroed learns within 2e-6 every time. A longer window averages it: worst gap over 20
+    # runs 9.5e-3 with 41.6 s, 1.9e-4 with 62.4 s, 1.0e-4 with 83.2 s (nonlinear plant).
+    _r("IRL_A2_WINDOW", 62.4, 1.0, 240.0, "s", "Algorithm 2 data window N*dT"),
     _r("EXC_A2_W_MIN", 0.2, 0.01, 500.0, "rad/s", "Algorithm 2 lowest excitation frequency"),
     _r("IRL_DT", 0.05, 0.001, 1.0, "s", "Learning interval dT (whole control steps)"),
     # One episode per run: each starts from the gain in use, which after the factory gain
