@@ -76,7 +76,8 @@ class SteadinessMonitor:
     def verdict(self) -> tuple[bool, str]:
         """``(steady, reason)``; the reason names the first signal that is not steady."""
         if self._count < self._n:
-            return False, (f"steady {self._count * self.step_s:.1f} of {self.window_s:.0f} s")
+            held = math.floor(10.0 * self._count * self.step_s) / 10.0
+            return False, f"steady {held:.1f} of {self.window_s:.0f} s"
         # oldest sample first, so that the blocks are consecutive stretches of time
         ordered = np.roll(self._buf, -self._i, axis=0)
         block_s = self.window_s / self.blocks

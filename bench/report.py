@@ -7,10 +7,12 @@ gains are judged against (scipy on plant_sim's linearization). Nothing is typed 
 number in ``reports/README.md`` is computed here.
 
 Sections: the dihedral sweep (paper Figs. 3-4); the paper's K0 = 0 refused; Algorithm 1
-learning on the nonlinear plant (Figs. 7-10: learning data, tracking error, P_i and K_i);
-tracking with the learned gain and with the model-based baseline (Figs. 11 and 18); solve
-time and accuracy over repeated episodes with different excitation seeds (Fig. 17); the
-learned K against K_lqr (the paper's Appendix B).
+learning on the nonlinear plant by the paper's protocol from K0 (Figs. 7-10: learning data,
+tracking error, P_i and K_i); tracking with the learned gain and with the model-based
+baseline (Figs. 11 and 18); repeated learning from the gain in use (the gap after each of
+50 runs, and solve times: Fig. 17); the envelope learned in flight, 0 -> 20 deg, with the
+open-loop poles against the learned closed-loop poles (extends Figs. 3-4); Algorithm 2;
+the learned K against K_lqr (the paper's Appendix B).
 """
 
 from __future__ import annotations
@@ -25,9 +27,11 @@ from pathlib import Path
 import numpy as np
 from pymavlink import mavutil
 
+from autopilot.baseline import factory_gain, load_design_model
 from autopilot.learning.augmented import augment, lqr_pi, relative_cost_gap
-from autopilot.parameters import ParameterStore, gain_name
+from autopilot.parameters import ParameterStore
 from autopilot.settings import control_settings
+from bench.campaigns import continuation, learn, read_gain, repeated_learning, summary
 from bench.report_algorithm2 import algorithm2_sections
 from bench.system import Gcs, Observer, flying_system, wait_for
 from hfa_bus import AutopilotMode
@@ -40,6 +44,9 @@ OUT = Path(__file__).resolve().parents[1] / "reports"
 INSTANCE = 108  # MAVLink instance of the report run (ports apart from the tests')
 N_REPEATS = 50  # the paper's Fig. 17 uses 50 runs
 STEP_FT_S = 5.0
+ENVELOPE_DEG = tuple(range(0, 21))
+PAPER_PROTOCOL = {"IRL_FROM_K0": 1, "IRL_REFINE": 0, "IRL_WINDOW": 41.6, "EXC_RMS": 1e-8}
+"""The paper's Algorithm 1 from K0 (README: a small excitation over a long window)."""
 
 
 def _plt():
@@ -52,14 +59,24 @@ def _plt():
 
 
 def _gain(gcs: Gcs) -> np.ndarray:
-    return np.array([[gcs.get_param(gain_name(i, j)) for j in range(7)] for i in range(2)])
+    return read_gain(gcs)
 
 
-def _learn(gcs: Gcs, state_dir: Path) -> dict:
-    ack = gcs.command(mavutil.mavlink.MAV_CMD_USER_1, timeout_s=240)
+def _learn(gcs: Gcs, state_dir: Path, obs: Observer) -> dict:
+    """One learning run (waiting for steady flight); the episode record it left."""
+    ack, text, _ = learn(gcs, obs)
     record = json.loads((state_dir / "last_episode.json").read_text())
     record["ack"] = int(ack.result)
+    record["text"] = text
     return record
+
+
+def _set_params(gcs: Gcs, values: dict) -> dict:
+    """Set parameters over MAVLink; return their previous values."""
+    old = {name: gcs.get_param(name) for name in values}
+    for name, value in values.items():
+        gcs.set_param(name, value)
+    return old
 
 
 def _step(gcs: Gcs, obs: Observer, to_ft_s: float, hold_s: float = 30.0):
@@ -99,12 +116,13 @@ def linear_plant_learning(tmp: Path) -> tuple[float, float, dict]:
     """One learning run on the LINEAR plant (plant_sim's linearization) through the same
     services: (gain error to K_lqr, cost gap, episode record)."""
     dm = design_model(math.radians(5.0))
-    system = augment(dm.A, dm.B, dm.C)
+    system = augment(*dm.control_model)
     Q, R = autopilot_weights()
     K_lqr, _ = lqr_pi(system, Q, R)
     with flying_system(tmp, tmp / "state-linear", INSTANCE,
-                       plant_args=("--sync", "lockstep", "--model", "linear")) as (svc, _, gcs):
-        rec = _learn(gcs, svc.state_dir)
+                       plant_args=("--sync", "lockstep", "--model", "linear")) as (svc, obs,
+                                                                                   gcs):
+        rec = _learn(gcs, svc.state_dir, obs)
         K = _gain(gcs)
     return (float(np.linalg.norm(K - K_lqr) / np.linalg.norm(K_lqr)),
             relative_cost_gap(system, K, Q, R), rec)
@@ -124,7 +142,7 @@ def autopilot_weights():
     return np.diag(s.q_diag), np.diag(s.r_diag)
 
 
-def paper_excitation(gcs: Gcs, state_dir: Path, system, Q, R) -> list[str]:
+def paper_excitation(gcs: Gcs, obs: Observer, state_dir: Path, system, Q, R) -> list[str]:
     """The paper's eq. (38) excitation asked of the real autopilot, then the largest it
     accepts: Markdown lines with what happened."""
     amplitude = 1000.0 * math.sqrt(200 / 2)  # rms of 1000 sum_200 sin(w_i t)
@@ -132,8 +150,7 @@ def paper_excitation(gcs: Gcs, state_dir: Path, system, Q, R) -> list[str]:
     old = gcs.get_param("EXC_RMS")
     top = max(d.maximum for d in ParameterStore().definitions if d.name == "EXC_RMS")
     gcs.set_param("EXC_RMS", top)
-    gcs.set_param("IRL_REFINE", 0)
-    rec = _learn(gcs, state_dir)
+    rec = _learn(gcs, state_dir, obs)
     gap = relative_cost_gap(system, _gain(gcs), Q, R)
     gcs.set_param("EXC_RMS", old)
     return [f"- **The excitation amplitude** (eq. (38): 1000 sum of 200 sines, rms "
@@ -146,18 +163,18 @@ def paper_excitation(gcs: Gcs, state_dir: Path, system, Q, R) -> list[str]:
             f"{old:g} rad/s."]
 
 
-def _fig17(out: Path, plt, n_repeats: int, solve1, gaps1, solve2, gaps2) -> None:
+def _fig17(out: Path, plt, solve1, gaps1, solve2, gaps2) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), layout="constrained")
     axes[0].plot(solve1, "o", label="Algorithm 1")
     axes[0].plot(solve2, "s", label="Algorithm 2")
-    axes[0].set_title(f"Fig. 17: solve time per episode ({n_repeats} seeds each)")
+    axes[0].set_title(f"Fig. 17: solve time per run ({len(solve1)} and {len(solve2)} runs)")
     axes[0].set_ylabel("ms")
-    axes[0].set_xlabel("episode")
+    axes[0].set_xlabel("run")
     axes[0].legend()
     axes[1].semilogy(gaps1, "o", label="Algorithm 1")
     axes[1].semilogy(gaps2, "s", label="Algorithm 2")
-    axes[1].set_title("cost gap of the gain in use after each episode")
-    axes[1].set_xlabel("episode")
+    axes[1].set_title("repeated learning: cost gap of the gain in use after each run")
+    axes[1].set_xlabel("run (each from the gain in use)")
     axes[1].legend()
     for ax in axes:
         ax.grid(True, which="both")
@@ -165,16 +182,59 @@ def _fig17(out: Path, plt, n_repeats: int, solve1, gaps1, solve2, gaps2) -> None
     plt.close(fig)
 
 
-def run(out: Path = OUT, n_repeats: int = N_REPEATS) -> Path:
+def _fig_envelope(out: Path, plt, runs, Q, R) -> tuple[list[float], list[float]]:
+    """Gap against dihedral, and open-loop poles against the learned closed-loop poles.
+    Returns the open-loop and closed-loop largest real parts per dihedral."""
+    etas = [r.eta_deg for r in runs]
+    ol_max, cl_max = [], []
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.8), layout="constrained")
+    cmap = plt.get_cmap("viridis")
+    for r in runs:
+        dm = design_model(math.radians(r.eta_deg))
+        A, B, C = dm.control_model
+        s = augment(A, B, C)
+        ol = np.linalg.eigvals(dm.A)  # the paper's Figs. 3-4: the 6-state design model
+        cl = np.linalg.eigvals(s.A - s.B @ np.asarray(r.K))
+        ol_max.append(float(np.max(ol.real)))
+        cl_max.append(float(np.max(cl.real)))
+        c = cmap(r.eta_deg / max(max(etas), 1.0))
+        axes[2].plot(ol.real, ol.imag, "x", color=c, ms=5)
+        axes[2].plot(cl.real, cl.imag, "o", color=c, ms=3, mfc="none")
+    axes[0].semilogy(etas, [max(r.gap_after, 1e-16) for r in runs], "o-", label="after")
+    axes[0].semilogy(etas, [r.gap_before for r in runs], "s--", label="before (gain from "
+                     "the previous dihedral)")
+    axes[0].set_title("cost gap of the learned gain at each dihedral")
+    axes[0].set_xlabel("trim dihedral (deg)")
+    axes[0].legend(fontsize=8)
+    axes[1].plot(etas, ol_max, "x-", label="open loop (design model)")
+    axes[1].plot(etas, cl_max, "o-", label="closed loop, learned gain")
+    axes[1].axhline(0.0, color="k", lw=0.6)
+    axes[1].set_title("largest real part of the poles")
+    axes[1].set_xlabel("trim dihedral (deg)")
+    axes[1].legend(fontsize=8)
+    axes[2].set_xlim(-12, 1)
+    axes[2].set_title("poles: x open loop, o learned closed loop (colour: dihedral)")
+    axes[2].set_xlabel("real part (1/s)")
+    axes[2].set_ylabel("imaginary part (rad/s)")
+    for ax in axes:
+        ax.grid(True, which="both")
+    fig.savefig(out / "fig03_04_envelope_learned.png", dpi=110)
+    plt.close(fig)
+    return ol_max, cl_max
+
+
+def run(out: Path = OUT, n_repeats: int = N_REPEATS, envelope_deg=ENVELOPE_DEG) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     plt = _plt()
     Qw, Rw = autopilot_weights()
     lines = ["# HFA SITL: reproduction of the seed paper", "",
              f"Generated by `make report` on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
              " from a run of the services (nonlinear plant and autopilot over zenoh, lockstep, "
-             f"driven over MAVLink). Eta = 5 deg, Q = diag({_diag(Qw)}), R = diag({_diag(Rw)}): "
-             "the autopilot's default "
-             "parameters (the paper's Table 2 is missing from our copy).", ""]
+             f"driven over MAVLink). Eta = 5 deg, Q = diag({_diag(Qw)}) on z = [V', alpha', "
+             f"h', theta', q', eta', eta_dot', e], R = diag({_diag(Rw)}): the autopilot's "
+             "default parameters (the paper's Table 2 is missing from our copy). Unlike the "
+             "paper, the learner keeps the altitude (its z entry is the climb rate h'): "
+             "without it repeated learning drifts (autopilot/learning/README.md).", ""]
 
     # -- Figs. 3-4: trim and poles against the dihedral (plant_sim's analysis) ------------
     result = sweep(parse_eta_range_deg("0:40:1"))
@@ -187,50 +247,51 @@ def run(out: Path = OUT, n_repeats: int = N_REPEATS) -> Path:
               f"eta = 11 deg').", ""]
 
     dm = design_model(math.radians(5.0))
-    system = augment(dm.A, dm.B, dm.C)
+    system = augment(*dm.control_model)
     Q, R = autopilot_weights()
     K_lqr, _ = lqr_pi(system, Q, R)
+    K_factory = factory_gain(load_design_model())
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         with flying_system(tmp, tmp / "state", INSTANCE,
                            plant_args=("--sync", "lockstep")) as (svc, obs, gcs):
             # -- the paper's K0 = 0 (Remark 11) through the real autopilot --------------
-            k0 = (gcs.get_param("IRL_K0_I0"), gcs.get_param("IRL_K0_I1"))
-            gcs.set_param("IRL_K0_I0", 0.0)
-            gcs.set_param("IRL_K0_I1", 0.0)
-            gcs.set_param("IRL_REFINE", 0)
-            zero = _learn(gcs, svc.state_dir)
-            gcs.set_param("IRL_K0_I0", k0[0])
-            gcs.set_param("IRL_K0_I1", k0[1])
+            zero_k0 = {"IRL_K0_I0": 0.0, "IRL_K0_I1": 0.0, "IRL_K0_H0": 0.0, "IRL_K0_H1": 0.0}
+            old = _set_params(gcs, {**zero_k0, "IRL_FROM_K0": 1})
+            zero = _learn(gcs, svc.state_dir, obs)
+            _set_params(gcs, old)
             lines += ["## The paper's initial gain K0 = 0", "",
                       f"Learning from K0 = 0 on the real autopilot: accepted = "
                       f"{zero['accepted']}, reason: *{zero['reason']}*. The augmented "
                       "system has an integrator eigenvalue at 0, so K0 = 0 is not a "
-                      "stabilizing policy (irl-notes section 1); the autopilot starts from "
-                      f"the integral-only K0 = [{k0[0]:g}, {k0[1]:g}] rad/ft on e instead.",
-                      ""]
-            obs.wait_sim_time(obs.sim_time() + 3.0, 60)
+                      "stabilizing policy (irl-notes section 1). The paper's protocol starts "
+                      "from K0 = integral action on e plus climb-rate damping on h' "
+                      f"([{old['IRL_K0_I0']:g}, {old['IRL_K0_I1']:g}] rad/ft and "
+                      f"[{old['IRL_K0_H0']:g}, {old['IRL_K0_H1']:g}] rad/ft); a fresh vehicle "
+                      "flies its factory gain and learns from the gain in use.", ""]
 
-            # -- Algorithm 1, one episode from K0 (the paper's algorithm) -------------
+            # -- Algorithm 1, the paper's protocol: one episode from K0 -----------------
+            old = _set_params(gcs, PAPER_PROTOCOL)
             t_learn = obs.sim_time()
-            rec = _learn(gcs, svc.state_dir)
+            rec = _learn(gcs, svc.state_dir, obs)
             print("episode record:", {k: v for k, v in rec.items()
                                       if k not in ("data", "K_history", "P_history", "P")})
             obs.wait_sim_time(obs.sim_time() + 2.0, 60)
             rows = [r for r in list(obs.rows) if r.time_ns * 1e-9 >= t_learn - 1.0]
             t = np.array([r.time_ns * 1e-9 for r in rows]) - t_learn
-            zd = np.array([[r.d_airspeed_m_s2 * M_TO_FT, r.d_alpha_rad_s, r.d_theta_rad_s,
-                            r.d_q_rad_s2, r.d_eta_rad_s, r.d_eta_dot_rad_s2] for r in rows])
+            zd = np.array([[r.d_airspeed_m_s2 * M_TO_FT, r.d_alpha_rad_s,
+                            r.d_altitude_m_s * M_TO_FT, r.d_theta_rad_s, r.d_q_rad_s2,
+                            r.d_eta_rad_s, r.d_eta_dot_rad_s2] for r in rows])
             err = np.array([r.airspeed_m_s * M_TO_FT - 68.0 for r in rows])
             fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True, layout="constrained")
-            names = ["V' (ft/s^2)", "alpha' (rad/s)", "theta' (rad/s)", "q' (rad/s^2)",
-                     "eta' (rad/s)", "eta_dot' (rad/s^2)"]
+            names = ["V' (ft/s^2)", "alpha' (rad/s)", "h' (ft/s)", "theta' (rad/s)",
+                     "q' (rad/s^2)", "eta' (rad/s)", "eta_dot' (rad/s^2)"]
             for i, n in enumerate(names):
                 axes[0].plot(t, zd[:, i] / max(np.max(np.abs(zd[:, i])), 1e-30), label=n, lw=0.8)
-            axes[0].set_ylabel("z = x_p' (each / its max)")
+            axes[0].set_ylabel("z = x_c' (each / its max)")
             axes[0].set_title("Fig. 7: derivative of the state during learning (Algorithm 1)")
-            axes[0].legend(ncol=3, fontsize=7)
+            axes[0].legend(ncol=4, fontsize=7)
             axes[1].plot(t, err, "k")
             axes[1].set_ylabel("V - V_cmd (ft/s)")
             axes[1].set_xlabel("time since the learning request (s)")
@@ -253,24 +314,26 @@ def run(out: Path = OUT, n_repeats: int = N_REPEATS) -> Path:
                 ax.grid(True, which="both")
             fig.savefig(out / "fig09_10_convergence.png", dpi=110)
             plt.close(fig)
-            K1 = _gain(gcs)
+            K1 = _gain(gcs) if rec["applied"] else K_factory
             gap1 = relative_cost_gap(system, K1, Q, R)
             err1 = np.linalg.norm(K1 - K_lqr) / np.linalg.norm(K_lqr)
-            lines += ["## Algorithm 1 on the nonlinear plant (Figs. 7-10)", "",
-                      "![learning](fig07_08_learning.png)", "",
+            lines += ["## Algorithm 1 on the nonlinear plant, the paper's protocol (Figs. 7-10)",
+                      "", "![learning](fig07_08_learning.png)", "",
                       "![convergence](fig09_10_convergence.png)", "",
-                      f"One episode from K0: {rec['iterations']} policy iterations, data rank "
-                      f"{rec['rank']}/{rec['n_unknowns']}, condition number "
+                      "One episode flown on K0 ("
+                      + ", ".join(f"{k} = {v:g}" for k, v in PAPER_PROTOCOL.items()) + "): "
+                      f"applied = {rec['applied']}, {rec['iterations']} policy iterations, "
+                      f"data rank {rec['rank']}/{rec['n_unknowns']}, condition number "
                       f"{_num(rec['condition_number'], '.2e')}, window {rec['window_s']} s of "
                       f"{rec['excitation_rms']:g} rad/s rms excitation in "
                       f"{rec['band_rad_s'][0]:g}-{rec['band_rad_s'][1]:g} rad/s, solve "
                       f"{_num(rec['solve_s'] and 1e3 * rec['solve_s'], '.2f')} ms. Learned gain: "
                       f"||K - K_lqr|| / ||K_lqr|| = {err1:.2e}, closed-loop cost gap on the "
                       f"linearization {gap1:.2e}.", ""]
+            _set_params(gcs, old)
 
-            # -- repeated learning: one refinement from the learned gain ---------------
-            gcs.set_param("IRL_REFINE", 0)
-            _learn(gcs, svc.state_dir)
+            # -- one more run, from the gain just learned (the defaults) ----------------
+            _learn(gcs, svc.state_dir, obs)
             K2 = _gain(gcs)
             gap2 = relative_cost_gap(system, K2, Q, R)
             err2 = np.linalg.norm(K2 - K_lqr) / np.linalg.norm(K_lqr)
@@ -290,7 +353,8 @@ def run(out: Path = OUT, n_repeats: int = N_REPEATS) -> Path:
             axes[0].plot(t_b, v_b, "--", label="model-based LQR-PI baseline")
             axes[0].axhline(68.0 + STEP_FT_S, color="k", lw=0.6)
             axes[0].set_ylabel("V (ft/s)")
-            axes[0].set_title("Figs. 11 and 18: +5 ft/s step, learned vs baseline gain")
+            axes[0].set_title("Figs. 11 and 18: +5 ft/s setpoint change (slewed at AS_SLEW), "
+                              "learned vs baseline gain")
             axes[0].legend()
             axes[1].plot(t_l, np.degrees(s_l[:, 0]), label="delta_ao learned")
             axes[1].plot(t_l, np.degrees(s_l[:, 1]), label="delta_ec learned")
@@ -308,75 +372,85 @@ def run(out: Path = OUT, n_repeats: int = N_REPEATS) -> Path:
                       f"| learned (IRL) | {settle_l:.2f} s | {iae_l:.4f} |",
                       f"| baseline LQR-PI | {settle_b:.2f} s | {iae_b:.4f} |", ""]
 
-            # -- Fig. 17: repeated episodes with different excitation seeds ------------
-            h_repeats_ft = obs.rows[-1].altitude_m * M_TO_FT
-            solve_ms, gaps, outcomes = [], [], {}
-            for _ in range(n_repeats):
-                obs.wait_sim_time(obs.sim_time() + 2.0, 60)  # settle, as a user would
-                before = (svc.state_dir / "last_episode.json").stat().st_mtime_ns
-                r = _learn(gcs, svc.state_dir)
-                fresh = (svc.state_dir / "last_episode.json").stat().st_mtime_ns != before
-                key = ("refused to start" if not fresh else
-                       "applied" if r["applied"] else f"rejected: {r['reason_code']}")
-                outcomes[key] = outcomes.get(key, 0) + 1
-                if not fresh:
-                    continue
-                if r["solve_s"] is not None:
+            # -- repeated learning from the gain in use (history; Fig. 17) -------------
+            solve_ms: list[float] = []
+
+            def solve_time(_run) -> None:
+                r = json.loads((svc.state_dir / "last_episode.json").read_text())
+                if r.get("solve_s") is not None:
                     solve_ms.append(1e3 * r["solve_s"])
-                # the gain flying after the episode (applied or kept), judged on the model
-                gaps.append(relative_cost_gap(system, _gain(gcs), Q, R))
-            print("repeated episodes:", outcomes)
-            h_end_ft = obs.rows[-1].altitude_m * M_TO_FT
-            excitation_lines = paper_excitation(gcs, svc.state_dir, system, Q, R)
-            lines += ["## Repeated episodes (Fig. 17)", "", "![repeats](fig17_repeats.png)", "",
-                      f"{outcomes.get('applied', 0)} of {n_repeats} episodes applied (each "
-                      f"from the gain then in use; outcomes: "
-                      + ", ".join(f"{k} x{v}" for k, v in sorted(outcomes.items()))
-                      + f"); solve time {_spread(solve_ms, '.2f', ' ms')} (the paper reports "
-                      f"38.5 ms in MATLAB); cost gap of the gain in use after each episode "
-                      f"{_spread(gaps, '.2e', '')}, judged against the LQR-PI of the 40,000 ft "
-                      f"design point (altitude {h_repeats_ft:,.0f} ft at the start of these "
-                      f"episodes, {h_end_ft:,.0f} ft at the end). Repeated refinement from an "
-                      "already near-optimal gain is not reliable yet: use one learning run "
-                      "(an episode from K0 and one refinement).", ""]
+
+            runs = repeated_learning(gcs, obs, n_repeats, _gain(gcs), on_run=solve_time)
+            gaps = [r.gap_after for r in runs]
+            excitation_lines = paper_excitation(gcs, obs, svc.state_dir, system, Q, R)
+            lines += ["## Repeated learning from the gain in use (Fig. 17)", "",
+                      "![repeats](fig17_repeats.png)", "",
+                      f"{n_repeats} learning runs in a row, each from the gain then in use "
+                      f"(the default protocol): {summary(runs)}; solve time "
+                      f"{_spread(solve_ms, '.2f', ' ms')} (the paper reports 38.5 ms in "
+                      "MATLAB). The gap after each run:", "",
+                      " ".join(f"{g:.1e}" for g in gaps), ""]
+
+        # -- the envelope, model-free: 0 -> 20 deg in flight ------------------------------
+        with flying_system(tmp, tmp / "state-envelope", INSTANCE,
+                           plant_args=("--sync", "lockstep", "--eta-deg",
+                                       f"{envelope_deg[0]:g}")) as (svc, obs, gcs):
+            env = continuation(gcs, obs, list(envelope_deg), K_factory)
+        ol_max, cl_max = _fig_envelope(out, plt, env, Q, R)
+        lines += ["## The envelope learned in flight (extends Figs. 3-4)", "",
+                  "![envelope](fig03_04_envelope_learned.png)", "",
+                  f"The plant starts at the {envelope_deg[0]:g} deg trim with the factory gain; "
+                  "the trim dihedral is then moved in flight one degree at a time "
+                  "(`SIM_ETA_DEG` over MAVLink, forwarded to the plant as SimControl "
+                  "SET_ETA), and at each the autopilot learns from the gain in use, once "
+                  "steady, without the model of that dihedral. Judged against the Riccati "
+                  f"gain of plant_sim's linearization there: {summary(env)}.", "",
+                  "| eta (deg) | open-loop max Re (1/s) | learned closed-loop max Re (1/s) "
+                  "| cost gap before | cost gap after | waited for steady (s) |",
+                  "| --- | --- | --- | --- | --- | --- |",
+                  *(f"| {r.eta_deg:g} | {o:+.4f} | {c:+.4f} | {r.gap_before:.2e} | "
+                    f"{r.gap_after:.2e} | {r.waited_sim_s:.0f} |"
+                    for r, o, c in zip(env, ol_max, cl_max, strict=True)), ""]
+
         a2_lines, a2 = algorithm2_sections(tmp, out, plt, INSTANCE, Q, R, n_repeats, _learn,
                                            _step, _metrics, _spread)
         lines += a2_lines
-        _fig17(out, plt, n_repeats, solve_ms, gaps, a2["solve_ms"], a2["gaps"])
+        _fig17(out, plt, solve_ms, gaps, a2["solve_ms"], a2["gaps"])
         err_lin, gap_lin, rec_lin = linear_plant_learning(tmp)
     lines += ["## The same learning run on the linear plant", "",
-              "plant_sim's linearization as the plant (`--model linear`), same services, "
-              f"protocol and gains: {rec_lin['iterations']} iterations, "
-              f"||K - K_lqr|| / ||K_lqr|| = {err_lin:.2e}, cost gap {gap_lin:.2e} (with "
-              "refinement). On the nonlinear plant the first episode gave "
-              f"{err1:.2e}: the difference is the plant's nonlinearity.", ""]
+              "plant_sim's linearization as the plant (`--model linear`), same services and "
+              f"defaults, one run from the factory gain: {rec_lin['iterations']} iterations, "
+              f"||K - K_lqr|| / ||K_lqr|| = {err_lin:.2e}, cost gap {gap_lin:.2e}.", ""]
 
     # -- Appendix B: the gains ---------------------------------------------------------
     def fmt(K):
         return "\n".join("| " + " | ".join(f"{v:.5g}" for v in row) + " |" for row in K)
 
-    head = ("| V' | alpha' | theta' | q' | eta' | eta_dot' | e |\n"
-            "| --- | --- | --- | --- | --- | --- | --- |")
+    head = ("| V' | alpha' | h' | theta' | q' | eta' | eta_dot' | e |\n"
+            "| --- | --- | --- | --- | --- | --- | --- | --- |")
     lines += ["## Learned gains against the LQR-PI (the paper's Appendix B)", "",
               "K_lqr (scipy's Riccati solution on plant_sim's linearization):", "", head,
-              fmt(K_lqr), "", "K learned, one episode from K0 (Algorithm 1):", "", head,
-              fmt(K1), "", "K learned after one refinement episode from that gain:", "",
-              head, fmt(K2), "",
+              fmt(K_lqr), "", "K learned, one episode from K0 (Algorithm 1, the paper's "
+              "protocol):", "", head, fmt(K1), "",
+              "K learned by the next run, from that gain:", "", head, fmt(K2), "",
               "| gain | relative error to K_lqr | closed-loop cost gap |", "| --- | --- | --- |",
-              f"| one episode | {err1:.2e} | {gap1:.2e} |",
-              f"| + refinement | {err2:.2e} | {gap2:.2e} |", ""]
+              f"| one episode from K0 | {err1:.2e} | {gap1:.2e} |",
+              f"| next run | {err2:.2e} | {gap2:.2e} |", ""]
     head2 = "| " + " | ".join(Z_BAR_NAMES) + " |\n|" + " --- |" * len(Z_BAR_NAMES)
     lines += ["Algorithm 2 (K_bar on z_bar; the paper lists only the final values): K_lqr "
-              "M_bar, the learned K_bar, and after one refinement:", "", head2,
+              "M_bar, the learned K_bar, and after one more run:", "", head2,
               fmt(a2["target"]), "", head2, fmt(a2["K1"]), "", head2, fmt(a2["K2"]), "",
               "| Algorithm 2 gain | relative error to K_lqr M_bar | closed-loop cost gap |",
               "| --- | --- | --- |",
               f"| one episode | {a2['err1']:.2e} | {a2['gap1']:.2e} |",
-              f"| + refinement | {a2['err2']:.2e} | {a2['gap2']:.2e} |", ""]
+              f"| + one more run | {a2['err2']:.2e} | {a2['gap2']:.2e} |", ""]
     lines += ["## Where the paper's settings fail, and what the project does instead", "",
-              "- **K0 = 0** (Remark 11): refused by the checks (section above); the autopilot "
-              "starts Algorithm 1 from an integral-only K0 and Algorithm 2 from "
-              "K_lqr(Q, 100 R) M_bar.",
+              "- **K0 = 0** (Remark 11): refused by the checks (section above); the paper's "
+              "protocol starts Algorithm 1 from integral action plus climb-rate damping and "
+              "Algorithm 2 from K_lqr(Q, 100 R) M_bar; the default starts from the gain in use.",
+              "- **The altitude left out** of the design model: repeated learning drifts "
+              "(autopilot/learning/README.md); Algorithm 1 keeps it, Algorithm 2 (whose "
+              "filters cannot) averages its effect over a long window.",
               "- **The Algorithm 2 transient**: the paper collects data from t = 0 with cold "
               "filters; the parameterization error decays only like (5t)^5 exp(-5t) (Fig. 16, "
               "the estimate started cold). The autopilot runs the filters on the rates, at "

@@ -2,9 +2,9 @@
 
 One run of the real services with OUTPUT-ONLY sensors (the plant publishes V, V' and the
 actuators; ``--algorithm 2`` in the autopilot), driven over MAVLink: one learning episode
-from the model-based K_bar0 (Figs. 12-15), a refinement episode, a +5 ft/s step with the
-learned K_bar and with the model-based K M_bar (Fig. 18), the estimated airspeed of the
-state parameterization against the actual one (Fig. 16, computed from the recorded
+from the model-based K_bar0 (Figs. 12-15), one more run from the learned gain, a +5 ft/s
+step with the learned K_bar and with the model-based K M_bar (Fig. 18), the estimated
+airspeed of the state parameterization against the actual one (Fig. 16, computed from the recorded
 actuators and V with the autopilot's filter realization), and repeated episodes with new
 excitation seeds (Fig. 17). Every number is computed here.
 """
@@ -32,20 +32,25 @@ OBSERVER_POLE = -5.0
 
 
 class Judge:
-    """Cost gap and gain error of a 2 x 19 K_bar on the design model (the paper's Q, R)."""
+    """Cost gap and gain error of a 2 x 19 K_bar on the paper's 6-state design model (its
+    filters have no altitude), with Algorithm 2's weights (Q without the h' entry)."""
 
     def __init__(self, Q, R):
         self.dm = load_design_model()
+        d = self.dm.design
+        Q = np.asarray(Q, float)
+        if Q.shape[0] != d.n + 1:  # the 8-entry weights of Algorithm 1: drop h'
+            Q = np.delete(np.delete(Q, 2, axis=0), 2, axis=1)
         self.Q, self.R = Q, R
         self.M = m_bar(self.dm, OBSERVER_POLE)
-        filters = ParameterizationFilters(6, 2, 1, OBSERVER_POLE, FILTER_REALIZATION)
+        filters = ParameterizationFilters(d.n, 2, 1, OBSERVER_POLE, FILTER_REALIZATION)
         self.Af, self.b = filters.Af, filters.b
-        self.K_lqr, P = lqr_pi(augment(self.dm.A, self.dm.B, self.dm.C), Q, R)
+        self.K_lqr, self.P = lqr_pi(augment(d.A, d.B, d.C), Q, R)
         self.target = self.K_lqr @ self.M
-        self.J_star = float(np.trace(self.M.T @ P @ self.M))
+        self.J_star = float(np.trace(self.M.T @ self.P @ self.M))
 
     def gap(self, K_bar) -> float:
-        d = self.dm
+        d = self.dm.design
         J = output_feedback_cost(d.A, d.B, d.C, self.Af, self.b, np.asarray(K_bar), self.Q,
                                  self.R, self.M)
         return (J - self.J_star) / self.J_star
@@ -64,9 +69,9 @@ def estimated_airspeed(t, v_ft_s, u_p, start: int) -> np.ndarray:
     actuators ``u_p`` (n, 2) and airspeed: filters at rest at sample ``start`` on deviations
     from the values there, ``V_hat = V(start) + (M_u zeta_u + M_y zeta_y)[0]``. NaN before
     ``start``."""
-    dm = load_design_model()
-    filters = ParameterizationFilters(6, 2, 1, OBSERVER_POLE, FILTER_REALIZATION)
-    par = parameterization_matrices(dm.A, dm.B, dm.C, filters.Af, filters.b)
+    d = load_design_model().design
+    filters = ParameterizationFilters(d.n, 2, 1, OBSERVER_POLE, FILTER_REALIZATION)
+    par = parameterization_matrices(d.A, d.B, d.C, filters.Af, filters.b)
     u0, v0 = u_p[start].copy(), float(v_ft_s[start])
     filters.reset(np.zeros(2), [0.0])
     out = np.full(len(t), np.nan)
@@ -84,6 +89,7 @@ def _rows(obs: Observer, t0: float, t1: float):
     u_p = np.array([[r.delta_ao_rad, r.delta_ec_rad] for r in rows])
     zd = np.array([[r.d_airspeed_m_s2 * M_TO_FT, r.d_alpha_rad_s, r.d_theta_rad_s,
                     r.d_q_rad_s2, r.d_eta_rad_s, r.d_eta_dot_rad_s2] for r in rows])
+    # (the design model's x_p: Algorithm 2's filters leave the altitude out)
     return t, v, u_p, zd
 
 
@@ -97,9 +103,8 @@ def algorithm2_sections(tmp: Path, out: Path, plt, instance: int, Q, R, n_repeat
                        plant_args=("--sync", "lockstep", "--measurement", "output"),
                        autopilot_args=("--algorithm", "2")) as (svc, obs, gcs):
         gcs: Gcs
-        gcs.set_param("IRL_REFINE", 0)  # one episode: the paper's Algorithm 2
         t_learn = obs.sim_time()
-        rec = learn(gcs, svc.state_dir)
+        rec = learn(gcs, svc.state_dir, obs)  # one episode: the paper's Algorithm 2
         obs.wait_sim_time(obs.sim_time() + 5.0, 60)
         t, v, u_p, zd = _rows(obs, t_learn - 1.0, obs.sim_time())
         t = t - t_learn
@@ -126,8 +131,7 @@ def algorithm2_sections(tmp: Path, out: Path, plt, instance: int, Q, R, n_repeat
 
         Ks = [np.array(k) for k in rec["K_history"]]
         Ps = [np.array(p) for p in rec["P_history"]]
-        P_target = judge.M.T @ lqr_pi(augment(judge.dm.A, judge.dm.B, judge.dm.C), Q, R)[1] \
-            @ judge.M
+        P_target = judge.M.T @ judge.P @ judge.M
         fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), layout="constrained")
         axes[0].semilogy([np.linalg.norm(P - P_target) / np.linalg.norm(P_target)
                           for P in Ps], "o-")
@@ -141,7 +145,7 @@ def algorithm2_sections(tmp: Path, out: Path, plt, instance: int, Q, R, n_repeat
         fig.savefig(out / "fig14_15_algorithm2_convergence.png", dpi=110)
         plt.close(fig)
 
-        learn(gcs, svc.state_dir)  # one refinement episode from the learned K_bar
+        learn(gcs, svc.state_dir, obs)  # one more run, from the learned K_bar
         K2 = _stored_gain(svc.state_dir)
 
         # -- tracking with the learned K_bar and the baseline K M_bar; Fig. 16 ----------
@@ -200,9 +204,8 @@ def algorithm2_sections(tmp: Path, out: Path, plt, instance: int, Q, R, n_repeat
         # -- Fig. 17 for Algorithm 2: repeated episodes with new seeds -------------------
         solve_ms, gaps, outcomes = [], [], {}
         for _ in range(n_repeats):
-            obs.wait_sim_time(obs.sim_time() + 2.0, 60)
             before = (svc.state_dir / "last_episode.json").stat().st_mtime_ns
-            r = learn(gcs, svc.state_dir)
+            r = learn(gcs, svc.state_dir, obs)
             fresh = (svc.state_dir / "last_episode.json").stat().st_mtime_ns != before
             key = ("refused to start" if not fresh else
                    "applied" if r["applied"] else f"rejected: {r['reason_code']}")
@@ -227,8 +230,8 @@ def algorithm2_sections(tmp: Path, out: Path, plt, instance: int, Q, R, n_repeat
               f"{window} s of {rec['excitation_rms']:g} rad/s rms excitation in "
               f"{rec['band_rad_s'][0]:g}-{rec['band_rad_s'][1]:g} rad/s, solve "
               f"{1e3 * rec['solve_s']:.1f} ms. Learned K_bar: ||K_bar - K_lqr M_bar|| / "
-              f"||K_lqr M_bar|| = {err1:.2e}, closed-loop cost gap {gap1:.2e} (after one "
-              f"refinement: {err2:.2e}, {gap2:.2e}).", "",
+              f"||K_lqr M_bar|| = {err1:.2e}, closed-loop cost gap {gap1:.2e} (after one more "
+              f"run: {err2:.2e}, {gap2:.2e}).", "",
               "![estimate](fig16_algorithm2_estimate.png)", "",
               f"The estimate from filters at rest at the trim follows V to "
               f"{np.nanmax(np.abs(at_rest - vv)):.2e} ft/s through the step (the model is "

@@ -276,8 +276,11 @@ def run(link, args, out=None) -> int:
         until = link.clock() + STEADY_RETRY_S
         while link.clock() < until:
             msg = link.recv(min(0.25, max(until - link.clock(), 0.0)))
-            if msg is not None:
-                seen(msg)
+            if msg is not None and msg.get_type() == "STATUSTEXT":
+                display.text(text_of(msg.text).strip())
+        # a fresh tracker: the refused attempt's ack is not the run's result
+        tracker = LearnTracker(None if args.autotune else CMD_LEARN, link.source_system,
+                               link.source_component, t0)
         first = acks.run_command(link, command, (1.0,), args.ack_timeout, on_message=seen)
     if first.result is None or not (first.accepted or first.in_progress):
         return cli.fail(PROG, f"learning not started: {first.describe()}")

@@ -21,7 +21,7 @@ def _nv(m, name, cond=lambda v: True, timeout_s=5.0):
 
 
 @pytest.mark.parametrize("url, value, unit, expect_m_s", [
-    (UDPIN, "24", "m/s", 24.0), (TCP, "70", "ft/s", 21.336), (UDPOUT, "22.5", "m/s", 22.5)])
+    (UDPIN, "22", "m/s", 22.0), (TCP, "70", "ft/s", 21.336), (UDPOUT, "22.5", "m/s", 22.5)])
 def test_setpoint_is_accepted_on_every_link_and_the_airspeed_follows(
         demo, observer, capsys, url, value, unit, expect_m_s):
     assert setpoint.main([value, "--unit", unit, "--connect", url]) == 0
@@ -33,13 +33,13 @@ def test_setpoint_is_accepted_on_every_link_and_the_airspeed_follows(
 
 def test_out_of_bounds_setpoint_is_denied_with_the_reason_and_changes_nothing(
         demo, observer, capsys):
-    assert setpoint.main(["23", "--connect", UDPIN]) == 0
-    assert _nv(observer, "AS_SP", lambda v: v == 23.0) is not None  # older values drained
+    assert setpoint.main(["21.25", "--connect", UDPIN]) == 0
+    assert _nv(observer, "AS_SP", lambda v: v == 21.25) is not None  # older values drained
     assert setpoint.main(["50", "--connect", UDPIN]) == 1
     err = capsys.readouterr().err
     assert "DENIED: Speed 50 outside" in err and err.count("\n") == 1
     after = [_nv(observer, "AS_SP") for _ in range(3)]  # 2 Hz: the next 1.5 s
-    assert after == [23.0, 23.0, 23.0]
+    assert after == [21.25, 21.25, 21.25]
 
 
 def test_no_vehicle_is_a_clear_message_and_exit_1_within_the_timeout(capsys):
@@ -64,7 +64,7 @@ def test_learn_follows_progress_and_prints_the_gain_the_parameters_hold(
     assert "Learning: exciting and recording" in out and "] 100%" in out
     assert "IRL_STATUS 4 (applied)" in out and "IRL_ITERS" in out
     k = _matrix(out)
-    assert len(k) == 2 and all(len(row) == 7 for row in k)
+    assert len(k) == 2 and all(len(row) == 8 for row in k)
     wire = [read_param(observer, name) for name in GAIN_PARAMS]
     assert None not in wire
     assert [v for row in k for v in row] == pytest.approx(wire, rel=1e-4)
@@ -126,7 +126,7 @@ def test_log_during_a_learning_run_is_readable_by_pymavlink_and_plots(demo, tmp_
         "log", log.main(["--out", str(tl), "--seconds", "7", "--connect", TCP])))
     t.start()
     time.sleep(1.0)
-    assert setpoint.main(["26", "--connect", UDPIN]) == 0
+    assert setpoint.main(["22", "--connect", UDPIN]) == 0
     assert learn.main(["--connect", UDPIN, "--timeout", "20"]) == 0
     t.join(15)
     assert rc.get("log") == 0
@@ -153,7 +153,7 @@ def test_python_dash_m_and_bad_input_exit_codes(demo):
     bad = subprocess.run([sys.executable, "-m", "gcs_tools", "setpoint", "nan"], cwd=REPO,
                          capture_output=True, text=True, timeout=30)
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and bad.stdout == ""
-    ok = subprocess.run([sys.executable, "-m", "gcs_tools", "setpoint", "20", "--connect",
+    ok = subprocess.run([sys.executable, "-m", "gcs_tools", "setpoint", "21", "--connect",
                          UDPIN], cwd=REPO, capture_output=True, text=True, timeout=30)
     assert ok.returncode == 0 and "ACCEPTED" in ok.stdout
     assert not math.isnan(float(ok.stdout.split()[2]))

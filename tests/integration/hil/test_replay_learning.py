@@ -88,6 +88,9 @@ class Watch:
         self.bus.close()
 
 
+STEADY_WAIT_S = 20.0
+
+
 def start_learning(port: int) -> None:
     """MAV_CMD_DO_AUTOTUNE_ENABLE(1) over the autopilot's TCP link; must be ACCEPTED."""
     conn = mavutil.mavlink_connection(f"tcp:127.0.0.1:{port}", source_system=255,
@@ -95,9 +98,16 @@ def start_learning(port: int) -> None:
     try:
         hb = conn.wait_heartbeat(timeout=30)
         assert hb is not None, "no heartbeat from the autopilot"
-        conn.mav.command_long_send(hb.get_srcSystem(), 1, mavlink.MAV_CMD_DO_AUTOTUNE_ENABLE,
-                                   0, 1, 0, 0, 0, 0, 0, 0)
-        ack = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=5)
+        deadline = time.monotonic() + STEADY_WAIT_S
+        while True:  # refused while the autopilot's steady window (10 s) is not full
+            conn.mav.command_long_send(hb.get_srcSystem(), 1,
+                                       mavlink.MAV_CMD_DO_AUTOTUNE_ENABLE, 0, 1, 0, 0, 0, 0,
+                                       0, 0)
+            ack = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=5)
+            if (ack is None or ack.result == mavlink.MAV_RESULT_ACCEPTED
+                    or time.monotonic() > deadline):
+                break
+            time.sleep(1.0)
         assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
     finally:
         conn.close()
@@ -135,7 +145,7 @@ def test_replay_stub_drives_the_autopilot_through_a_learning_episode(spawn, tmp_
                           str(EPISODE_DEADLINE_S + 30), "--out", str(recording),
                           "--mode", "client", "--connect", plant_ep])
         assert recorder.wait_line(60).startswith("recording the plant of")
-        time.sleep(2.0)  # steady flight in the recording before the episode starts
+        time.sleep(11.0)  # a full steady window (10 s) in the recording before the episode
         start_sim_ns = watch.sim_ns
         start_learning(tcp_port)
         watch.wait("the recorded episode to finish", lambda: watch.phases[-1:] and (

@@ -25,10 +25,10 @@ def test_mavproxy_session(tmp_path):
             assert t_params - t_online < 4.0, mp.output()
             assert "fence breach" not in mp.output().lower()
 
-            mp.send("setspeed 23")
+            mp.send("setspeed 22")
             assert mp.wait_for("DO_CHANGE_SPEED: ACCEPTED", 5) is not None, mp.output()
             sp = wait_msg(observer, "NAMED_VALUE_FLOAT", 5,
-                          lambda m: m.name == "AS_SP" and abs(m.value - 23.0) < 1e-3)
+                          lambda m: m.name == "AS_SP" and abs(m.value - 22.0) < 1e-3)
             assert sp is not None
 
             mp.send("mode MANUAL")
@@ -40,7 +40,7 @@ def test_mavproxy_session(tmp_path):
             assert mp.wait_for("AS_MAX: 99 outside", 5) is not None, mp.output()
             observer.param_fetch_one("AS_MAX")
             pv = wait_msg(observer, "PARAM_VALUE", 3, lambda p: p.param_id == "AS_MAX")
-            assert pv.param_value == 30.0
+            assert pv.param_value == 22.5  # the default
         finally:
             observer.close()
             mp.close()

@@ -52,11 +52,11 @@ def test_full_parameter_download(gcs):
 
 def test_setspeed_is_acked_and_airspeed_follows(gcs):
     gcs.mav.command_long_send(gcs.target_system, 0, mavutil.mavlink.MAV_CMD_DO_CHANGE_SPEED, 0,
-                              0, 24.0, 0, 0, 0, 0, 0)
+                              0, 22.4, 0, 0, 0, 0, 0)
     ack = _ack(gcs, mavutil.mavlink.MAV_CMD_DO_CHANGE_SPEED)
     assert ack is not None and ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED
     assert ack.target_system == 255 and ack.target_component == 190
-    hud = wait_msg(gcs, "VFR_HUD", 8.0, lambda h: h.airspeed > 23.8)
+    hud = wait_msg(gcs, "VFR_HUD", 8.0, lambda h: h.airspeed > 22.2)
     assert hud is not None
 
 

@@ -31,14 +31,14 @@ def test_signing_refuses_unsigned_commands_and_obeys_signed_ones(tmp_path):
         try:
             hb = wait_heartbeat_from(m, demo.sysid)
             assert hb is not None and _carries_signature(hb)  # telemetry flows, signed
-            ack = _speed(m, demo.sysid, 25.0)
+            ack = _speed(m, demo.sysid, 22.0)
             assert ack is not None and ack.result == mavutil.mavlink.MAV_RESULT_DENIED
             assert wait_msg(m, "VFR_HUD", 2.0) is not None  # still streaming
             m.setup_signing(KEY, sign_outgoing=True)
-            ack = _speed(m, demo.sysid, 25.0)
+            ack = _speed(m, demo.sysid, 22.0)
             assert ack is not None and ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED
             sp = wait_msg(m, "NAMED_VALUE_FLOAT", 3.0,
-                          lambda n: n.name == "AS_SP" and n.value == 25.0)
+                          lambda n: n.name == "AS_SP" and n.value == 22.0)
             assert sp is not None and sp.get_signed()
         finally:
             m.close()

@@ -19,7 +19,7 @@ def test_three_clients_at_once(tmp_path):
         script = connect_pymavlink(f"tcp:127.0.0.1:{demo.tcp_port}", sysid=252)
         mavsdk_result: dict = {}
         t = threading.Thread(target=lambda: mavsdk_result.update(
-            run_mavsdk_client(demo.udp("api").peer_port, 24.0, 3.0)))
+            run_mavsdk_client(demo.udp("api").peer_port, 22.4, 3.0)))
         try:
             assert wait_heartbeat_from(script, demo.sysid)
             assert mp.wait_for("online system", 15) is not None, mp.output()

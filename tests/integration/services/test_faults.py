@@ -10,6 +10,7 @@ import time
 import pytest
 from pymavlink import mavutil
 
+from bench.campaigns import learn
 from bench.system import Gcs, Observer, Services, wait_for
 from hfa_bus import AutopilotMode, Keys, WatchdogState, ZenohBus, ZenohConfig
 from hfa_bus.units import FT_TO_M
@@ -19,6 +20,9 @@ pytestmark = pytest.mark.integration
 
 def _wait_text(gcs: Gcs, needle: str, timeout_s: float) -> float:
     """Wall time at which a STATUSTEXT containing ``needle`` arrived."""
+    if any(needle in t for t in gcs.texts):  # already read while waiting for an ack
+        gcs.texts.clear()
+        return time.monotonic()
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         msg = gcs.m.recv_match(type="STATUSTEXT", blocking=True, timeout=0.1)
@@ -85,10 +89,8 @@ def test_restarted_autopilot_flies_the_same_learned_gain(tmp_path):
         gcs = Gcs(88)
         wait_for(lambda: obs.status is not None and obs.status.mode == AutopilotMode.HOLD,
                  30, "HOLD")
-        obs.wait_sim_time(3.0, 60)
-        gcs.set_param("IRL_REFINE", 0)  # one episode is enough here
-        ack = gcs.command(mavutil.mavlink.MAV_CMD_USER_1, timeout_s=240)
-        assert ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED
+        ack, text, _ = learn(gcs, obs)  # waits for steady flight
+        assert ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED, text
         names = [f"IRL_K{i}_{j}" for i in range(2) for j in range(8)]
         before = [gcs.get_param(n) for n in names]
         gcs.close()

@@ -1,7 +1,7 @@
 """Issue 4 acceptance: plant and autopilot as two processes over zenoh, lockstep.
 
 For Algorithm 1 (full-state sensors) and Algorithm 2 (output-only sensors: V, V' and
-the actuators), each: a learning run (episode + refinement) started over MAVLink
+the actuators), each: a learning run (from the factory gain) started over MAVLink
 completes; its gain meets the nonlinear bars of the learning issue (closed-loop cost on
 the linearization within 1e-3 of the LQR-PI optimum for Algorithm 1, 1e-2 for Algorithm
 2); after a +5 ft/s step the airspeed settles within 0.1 ft/s of the new setpoint and
@@ -18,12 +18,11 @@ import numpy as np
 import pytest
 from pymavlink import mavutil
 
-from autopilot.baseline import load_design_model, m_bar
-from autopilot.core import FILTER_REALIZATION
-from autopilot.learning.algorithm2 import filter_realization, output_feedback_cost
+from autopilot.baseline import cost_gap, load_design_model, m_bar
 from autopilot.learning.augmented import augment, lqr_pi, relative_cost_gap
 from autopilot.parameters import ParameterStore, gain_name
 from autopilot.settings import control_settings
+from bench.campaigns import learn
 from bench.system import Gcs, Observer, flying_system, wait_for
 from hfa_bus import AutopilotMode
 from hfa_bus.units import FT_TO_M
@@ -66,8 +65,9 @@ def _fly_step(gcs: Gcs, obs: Observer, from_ft_s: float, to_ft_s: float):
 def test_learning_run_then_step_tracks_like_the_baseline(tmp_path):
     with flying_system(tmp_path, tmp_path / "state", INSTANCE,
                        plant_args=("--sync", "lockstep")) as (svc, obs, gcs):
-        ack = gcs.command(mavutil.mavlink.MAV_CMD_USER_1, timeout_s=240)
-        assert ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED, svc.autopilot.log()[-2000:]
+        ack, text, _ = learn(gcs, obs)
+        assert ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED, (
+            text, svc.autopilot.log()[-2000:])
         assert gcs.get_param("IRL_K_VALID") == 1
         episode = json.loads((svc.state_dir / "last_episode.json").read_text())
         assert episode["applied"] and len(episode["data"]["delta_zz"]) >= 200
@@ -75,7 +75,7 @@ def test_learning_run_then_step_tracks_like_the_baseline(tmp_path):
         K = np.array([[gcs.get_param(gain_name(i, j)) for j in range(8)] for i in range(2)])
 
         dm = design_model(math.radians(5.0))
-        system = augment(dm.A, dm.B, dm.C)
+        system = augment(*dm.control_model)
         Q, R = _weights()
         K_lqr, _ = lqr_pi(system, Q, R)
         gap = relative_cost_gap(system, K, Q, R)
@@ -106,8 +106,9 @@ def test_algorithm2_learns_from_v_and_actuators_then_tracks_like_the_baseline(tm
     with flying_system(tmp_path, tmp_path / "state", INSTANCE_ALGORITHM2,
                        plant_args=("--sync", "lockstep", "--measurement", "output"),
                        autopilot_args=("--algorithm", "2")) as (svc, obs, gcs):
-        ack = gcs.command(mavutil.mavlink.MAV_CMD_USER_1, timeout_s=300)
-        assert ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED, svc.autopilot.log()[-2000:]
+        ack, text, _ = learn(gcs, obs)
+        assert ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED, (
+            text, svc.autopilot.log()[-2000:])
         assert gcs.get_param("IRL_K_VALID") == 1
         stored = json.loads((svc.state_dir / "learned_gain.json").read_text())
         assert stored["algorithm"] == 2
@@ -115,19 +116,20 @@ def test_algorithm2_learns_from_v_and_actuators_then_tracks_like_the_baseline(tm
         assert K_bar.shape == (2, 19)
 
         dm = load_design_model()  # the autopilot's packaged model = plant_sim's (tested)
-        Q, R = _weights()
+        values = ParameterStore().values()
+        values["IRL_ALGO"] = 2
+        s = control_settings(values)
+        gap = cost_gap(dm, K_bar, s)  # its filters on the paper's 6-state design model
+        d = dm.design
+        K_lqr, _ = lqr_pi(augment(d.A, d.B, d.C), np.diag(s.a2_q_diag()), np.diag(s.r_diag))
         M = m_bar(dm)
-        K_lqr, P = lqr_pi(augment(dm.A, dm.B, dm.C), Q, R)
-        Af, b = filter_realization(6, -5.0, FILTER_REALIZATION)
-        J = output_feedback_cost(dm.A, dm.B, dm.C, Af, b, K_bar, Q, R, M)
-        J_star = float(np.trace(M.T @ P @ M))
-        gap = (J - J_star) / J_star
         rel = np.linalg.norm(K_bar - K_lqr @ M) / np.linalg.norm(K_lqr @ M)
         print(f"Algorithm 2 over the bus: ||K_bar - K_lqr M_bar|| / ||K_lqr M_bar|| = "
               f"{rel:.2e}, cost gap {gap:.2e}")
-        assert math.isfinite(J) and gap <= 1e-2  # the learning issue's Algorithm 2 bar
+        assert math.isfinite(gap) and gap <= 1e-2  # the learning issue's Algorithm 2 bar
         K_view = np.array([[gcs.get_param(gain_name(i, j)) for j in range(8)]
                            for i in range(2)])
-        assert np.linalg.norm(K_view - K_lqr) <= 0.05 * np.linalg.norm(K_lqr)
+        K_lqr_view = np.insert(K_lqr, 2, 0.0, axis=1)  # no h' in the 6-state design model
+        assert np.linalg.norm(K_view - K_lqr_view) <= 0.05 * np.linalg.norm(K_lqr)
 
         _learned_step_then_baseline_step(gcs, obs)

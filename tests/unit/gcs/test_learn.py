@@ -186,3 +186,34 @@ def test_tty_bar_is_redrawn_in_place_only_when_it_changes():
     assert len(frames) == 4 and frames[0] == "" and frames[1].startswith("[---")
     assert frames[2] == "  Learning: solving\n"
     assert frames[3].startswith("[###############---") and frames[3].endswith("0.5 s\n")
+
+
+class SettlingLearner(ScriptedLearner):
+    """Refuses USER_1 with "not steady" the first ``refusals`` times, then learns."""
+
+    def __init__(self, refusals: int):
+        super().__init__()
+        self.refusals = refusals
+
+    def __call__(self, msg, link):
+        if (msg.get_type() == "COMMAND_LONG" and msg.command == CMD_LEARN
+                and self.refusals > 0):
+            self.refusals -= 1
+            return [(0.0, ack(CMD_LEARN, mavlink.MAV_RESULT_DENIED)),
+                    (0.001, statustext("Learning: not steady: steady 4.0 of 10 s"))]
+        return super().__call__(msg, link)
+
+
+def test_learn_waits_while_the_vehicle_is_not_steady_and_then_runs():
+    out = io.StringIO()
+    vehicle = SettlingLearner(refusals=3)
+    assert learn.run(FakeLink(vehicle), _args(), out) == 0
+    text = out.getvalue()
+    assert vehicle.refusals == 0 and "waiting for steady flight" in text
+    assert "learning finished: ACCEPTED" in text  # the refusals' acks are not the result
+
+
+def test_learn_gives_up_on_a_vehicle_that_never_settles_within_the_timeout(capsys):
+    out = io.StringIO()
+    assert learn.run(FakeLink(SettlingLearner(refusals=1000)), _args(timeout=9.0), out) == 1
+    assert "not steady" in capsys.readouterr().err

@@ -8,6 +8,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from hfa_bus import PlantModel
+from hfa_bus.units import LBF_TO_N
 from plant_sim.atmosphere import atmosphere, density_fast, density_slug_ft3, layer_bases
 from plant_sim.linearize import design_model, jacobian, linearize
 from plant_sim.model import state_derivative
@@ -269,3 +271,44 @@ def test_tiny_perturbations_keep_their_digits_because_rk4_integrates_deviations(
     design = [0, 1, 3, 4, 5, 6]  # h (index 2) barely moves in 10 s
     mismatch = np.abs(responses[0] - responses[1])[design] / np.abs(responses[1])[design]
     assert np.all(mismatch < 1e-4), mismatch
+
+
+def _hold_commands(plant, seconds, u):
+    for _ in range(int(round(seconds / plant.config.sensor_period_s))):
+        plant.apply_command_imperial(plant.step, u)
+        plant.advance()
+
+
+def test_a_trim_move_shifts_the_airframe_inputs_and_sensors_keep_the_command_frame():
+    from plant_sim.core import OFFSET_INPUTS, PlantConfig, PlantCore
+
+    plant = PlantCore(PlantConfig(eta0_rad=math.radians(5.0)))
+    u_cmd = plant.trim.u.copy()
+    target = trim_at(math.radians(8.0))
+    took = plant.move_trim(math.radians(8.0))
+    assert took == pytest.approx(15.0)  # 3 deg at the default 0.2 deg/s
+    _hold_commands(plant, 7.5, u_cmd)
+    assert math.degrees(plant.eta_now_rad) == pytest.approx(6.5, abs=0.01)
+    assert plant.moving_trim
+    _hold_commands(plant, 8.0, u_cmd)
+    assert not plant.moving_trim and plant.status().eta0_rad == pytest.approx(math.radians(8))
+    idx = list(OFFSET_INPUTS)
+    shift = target.u[idx] - trim_at(math.radians(5.0)).u[idx]
+    np.testing.assert_allclose(plant.sim.u[idx] - u_cmd[idx], shift, atol=1e-12)  # physical
+    sensed = plant.sensors()
+    assert sensed.thrust_n == pytest.approx(u_cmd[0] * LBF_TO_N, rel=1e-12)
+    truth = plant.ground_truth()
+    assert truth.thrust_n == pytest.approx(target.u[0] * LBF_TO_N, rel=1e-9)
+
+
+def test_a_trim_move_is_refused_on_the_linear_plant_and_outside_the_trims():
+    from plant_sim.core import PlantConfig, PlantCore
+
+    linear = PlantCore(PlantConfig(model=PlantModel.LINEAR))
+    with pytest.raises(ValueError, match="linear plant"):
+        linear.move_trim(math.radians(8.0))
+    plant = PlantCore(PlantConfig())
+    for bad in (math.nan, math.radians(45.0), -0.5):
+        with pytest.raises(ValueError):
+            plant.move_trim(bad)
+    assert plant.eta0_rad == pytest.approx(math.radians(5.0)) and not plant.moving_trim

@@ -1,0 +1,166 @@
+"""Issue 11, pure parts: the steadiness check, the slewed speed reference, the gains a
+vehicle starts with, the paper's K0 protocol, and stored gains from before the altitude
+was kept. No bus, no clock: the core and the plant core stepped in a loop."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from autopilot.baseline import FACTORY_Q_DIAG, factory_gain, load_design_model, with_model
+from autopilot.boundary import burst_from_message, command_message, measurement_from_sensors
+from autopilot.core import GAIN_FACTORY, GAIN_K0, GAIN_LEARNED, AutopilotCore, ControlSettings
+from autopilot.learning.algorithm1 import solve_policy_iteration
+from autopilot.learning.augmented import augment, is_stabilizing, relative_cost_gap
+from autopilot.parameters import ParameterStore
+from autopilot.service import load_learned_gain
+from autopilot.settings import control_settings
+from autopilot.state_store import StateStore
+from autopilot.steadiness import SteadinessMonitor, SteadySignal
+from hfa_bus import AutopilotMode
+from plant_sim.core import PlantConfig, PlantCore
+from plant_sim.linearize import design_model
+
+
+def _monitor(limit=1e-3, blocks=1):
+    return SteadinessMonitor((SteadySignal("x", limit, "u"), SteadySignal("y", limit, "u")),
+                             window_s=1.0, step_s=0.01, blocks=blocks)
+
+
+def test_a_noisy_signal_with_zero_mean_is_steady_and_a_drift_is_not():
+    rng = np.random.default_rng(1)
+    m = _monitor()
+    for _ in range(100):
+        m.add((0.05 * rng.standard_normal(), 0.0))  # noise 50x the limit, mean zero
+    assert m.verdict() == (True, "")
+    for k in range(100):
+        m.add((0.0, 2e-3 + 1e-6 * k))  # a smooth offset twice the limit
+    ok, why = m.verdict()
+    assert not ok and why.startswith("y 0.002")
+
+
+def test_a_slow_oscillation_passing_zero_is_caught_by_the_blocks():
+    # Near a turning point the mean of the rate is small over one short window; the
+    # block check sees the rate before and after it.
+    t = np.arange(100) * 0.01
+    rate = 5e-3 * np.sin(2 * np.pi * (t - 0.5) / 4.0)  # crosses zero in the middle
+    single, blocks = _monitor(), _monitor(blocks=5)
+    for r in rate:
+        single.add((r, 0.0))
+        blocks.add((r, 0.0))
+    assert single.verdict()[0] and not blocks.verdict()[0]
+
+
+def test_the_window_must_be_full_and_a_non_finite_sample_restarts_it():
+    m = _monitor()
+    for _ in range(99):
+        m.add((0.0, 0.0))
+    assert not m.verdict()[0] and m.verdict()[1].startswith("steady ")
+    m.add((0.0, 0.0))
+    assert m.verdict()[0]
+    m.add((math.nan, 0.0))
+    assert not m.verdict()[0]
+
+
+def _fly(core, plant, seconds):
+    for _ in range(int(seconds * 100)):
+        msg = plant.sensors()
+        burst = burst_from_message(plant.burst()) if plant.step else None
+        u = core.step(measurement_from_sensors(msg), burst)
+        plant.apply_command(command_message(msg.step, msg.time_ns, u))
+        plant.advance()
+        job = core.pending_solve()
+        if job is not None:
+            core.finish_learning(solve_policy_iteration(*job))
+
+
+def _settings(**values):
+    v = ParameterStore().values()
+    v.update(values)
+    return with_model(control_settings(v), load_design_model())
+
+
+def test_a_fresh_vehicle_flies_the_factory_gain_and_follows_a_speed_change_at_once():
+    s = _settings()
+    core = AutopilotCore(s)
+    assert core.gain_source == GAIN_FACTORY
+    np.testing.assert_allclose(core.gain.K, factory_gain(load_design_model()))
+    plant = PlantCore(PlantConfig())
+    _fly(core, plant, 2.0)
+    target = 22.23 / 0.3048
+    assert core.set_setpoint(target).accepted
+    _fly(core, plant, 3.0)  # the reference slews at AS_SLEW (0.2 m/s^2), not a step
+    assert core.reference_ft_s < target - 0.5 / 0.3048
+    _fly(core, plant, 27.0)
+    assert abs(plant.sim.x[0] - target) * 0.3048 < 0.1
+    assert plant.resets_on_divergence == 0
+
+
+def test_the_factory_gain_is_stabilizing_over_0_to_18_deg():
+    K = factory_gain(load_design_model())
+    assert FACTORY_Q_DIAG == tuple(ParameterStore().get(f"LQR_Q_{n}") for n in
+                                   ("V", "ALPHA", "H", "THETA", "Q", "ETA", "ETADOT", "EI"))
+    stable = [e for e in range(0, 25)
+              if is_stabilizing(augment(*design_model(math.radians(e)).control_model), K)]
+    assert stable[:19] == list(range(19))
+
+
+def test_k0_alone_holds_trim_speed_only_and_its_integral_form_is_not_stabilizing():
+    s = ControlSettings()  # no model: no factory gain
+    core = AutopilotCore(s)
+    assert core.gain_source == GAIN_K0
+    assert not core.set_setpoint(70.0).accepted
+    system = augment(*design_model(math.radians(5.0)).control_model)
+    K0 = s.initial_gain()
+    assert is_stabilizing(system, K0)  # integral action plus climb-rate damping
+    K0[1, 2] = 0.0
+    assert not is_stabilizing(system, K0)  # integral action alone: altitude mode unstable
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_the_papers_protocol_from_k0_meets_the_learning_bars(seed):
+    # The learning issue's bars for a first run from K0 at 5 deg (10 seeds): cost gap of the
+    # run's result (episode from K0, then one refinement) within 1e-3; measured 2e-13..4e-10
+    # with this preset (a tiny excitation over a long window: K0's slow loop lets the state
+    # wander, and the nonlinearity error grows with the excitation).
+    s = dataclasses.replace(_settings(IRL_FROM_K0=1, IRL_REFINE=1, IRL_WINDOW=41.6,
+                                      EXC_RMS=1e-8), seed=seed)
+    core = AutopilotCore(s)
+    plant = PlantCore(PlantConfig())
+    _fly(core, plant, s.steady_time_s + 1.0)
+    assert core.start_learning().accepted
+    np.testing.assert_array_equal(core.gain_in_use(), core.K0)  # the first episode flies K0
+    for _ in range(400):
+        _fly(core, plant, 1.0)
+        if core.modes.mode is not AutopilotMode.LEARNING:
+            break
+    assert core.modes.mode is AutopilotMode.HOLD_LEARNED, core.events
+    system = augment(*design_model(math.radians(5.0)).control_model)
+    gap = relative_cost_gap(system, core.gain.K, np.diag(s.q_diag), np.diag(s.r_diag))
+    assert gap <= 1e-3
+
+
+def test_a_gain_stored_before_the_altitude_was_kept_flies_unchanged(tmp_path):
+    store = StateStore(tmp_path)
+    old = np.arange(14, dtype=float).reshape(2, 7)
+    store.save("learned_gain", {"algorithm": 1, "K": old.tolist()})
+    K = load_learned_gain(store, 1, 8)
+    assert K.shape == (2, 8) and np.all(K[:, 2] == 0.0)
+    np.testing.assert_array_equal(np.delete(K, 2, axis=1), old)
+
+
+def test_an_unusable_stored_gain_is_kept_on_disk_and_not_flown(tmp_path):
+    store = StateStore(tmp_path)
+    store.save("learned_gain", {"algorithm": 1, "K": [[1.0, 2.0], [3.0, 4.0]]})
+    assert load_learned_gain(store, 1, 8) is None
+    kept = store.load("learned_gain-2x2").data
+    assert kept["K"] == [[1.0, 2.0], [3.0, 4.0]]
+
+
+def test_a_stored_learned_gain_is_flown_as_learned_and_speed_changes_are_allowed():
+    core = AutopilotCore(_settings(), learned_K=np.ones((2, 8)))
+    assert core.gain_source == GAIN_LEARNED and core.modes.has_learned_gain
+    np.testing.assert_array_equal(core.gain_in_use(), np.ones((2, 8)))
