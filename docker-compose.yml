@@ -6,7 +6,8 @@
 #
 # Configuration by environment (shell or .env): HFA_VEHICLE, HFA_SYNC (realtime|lockstep),
 # HFA_PLANT_MODEL (nonlinear|linear), HFA_MEASUREMENT (full|output), HFA_ETA_DEG,
-# HFA_SENSOR_HZ, HFA_SPEED. Zenoh: every service is a client of the router.
+# HFA_SENSOR_HZ, HFA_SPEED, HFA_SENSORS (ideal|typical), HFA_SENSOR_SCALE. Zenoh: every
+# service is a client of the router.
 # Tested two ways without a Docker engine: `make test-containers` runs this file in real
 # containers on podman (with docker/offline/compose.yml: no image can be pulled there), and
 # tests/integration/compose runs each service's command and environment below as a local
@@ -45,6 +46,8 @@ services:
       HFA_MEASUREMENT: ${HFA_MEASUREMENT:-full}
       HFA_ETA_DEG: ${HFA_ETA_DEG:-5}
       HFA_SENSOR_HZ: ${HFA_SENSOR_HZ:-100}
+      HFA_SENSORS: ${HFA_SENSORS:-ideal}
+      HFA_SENSOR_SCALE: ${HFA_SENSOR_SCALE:-1}
       HFA_SPEED: ${HFA_SPEED:-1}
     depends_on:
       zenoh-router:

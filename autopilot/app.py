@@ -74,6 +74,11 @@ def build_autopilot(bus: Bus, vehicle: str, state_dir: str | Path, *,
             if not outcome.accepted:  # said by the service; the parameter shows the plant's
                 _mirror_plant_eta(force=True)
             return
+        if name in ("SIM_SENSORS", "SIM_SNS_SCALE"):
+            values = params.values()
+            service.request_sensor_set(int(values["SIM_SENSORS"]),
+                                       float(values["SIM_SNS_SCALE"]))
+            return
         if name == "CTRL_BASELINE":
             if reverting:
                 return

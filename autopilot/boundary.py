@@ -25,6 +25,7 @@ from hfa_bus.messages import (
     ACTUATOR_FIELDS,
     ACTUATOR_RATE_FIELDS,
     BURST_MAX_SAMPLES,
+    NO_DERIVATIVE_SHIFT,
     STATE_DERIVATIVE_FIELDS,
     STATE_FIELDS,
     burst_field,
@@ -57,6 +58,9 @@ class Measurement:
     x_dot: np.ndarray
     u: np.ndarray
     u_rate: np.ndarray
+    missing_derivatives: int = 0
+    """Bit i set: the sensors do not measure the derivative of state i (NaN in ``x_dot``;
+    ``SensorValid.NO_D_*``): the learner estimates it."""
 
     @property
     def t_s(self) -> float:
@@ -70,8 +74,9 @@ class Measurement:
     def usable(self) -> bool:
         """Airspeed and actuators finite (and the full state when it claims to be full)."""
         if self.full_state:
-            return bool(np.isfinite(np.concatenate((self.x, self.x_dot, self.u,
-                                                    self.u_rate))).all())
+            xd = self.x_dot if not self.missing_derivatives else self.x_dot[
+                [i for i in range(7) if not self.missing_derivatives >> i & 1]]
+            return bool(np.isfinite(np.concatenate((self.x, xd, self.u, self.u_rate))).all())
         return bool(math.isfinite(self.x[0]) and math.isfinite(self.x_dot[0])
                     and np.isfinite(np.concatenate((self.u, self.u_rate))).all())
 
@@ -94,12 +99,15 @@ def _measurement(step: int, time_ns: int, mask: int, f: np.ndarray) -> Measureme
     g = f * _SENSORS_FROM_SI  # one multiply, then views (this runs every control step)
     x, xd, u, ur = g[0:7], g[7:14], g[14:19], g[19:24]
     full = (mask & 0x7F) == 0x7F
+    missing = (mask >> NO_DERIVATIVE_SHIFT) & 0x7F
     if not full:
         invalid = [i for i in range(7) if not mask & (1 << i)]
         x[invalid] = np.nan
         xd[invalid] = np.nan
-    m = Measurement(step, time_ns, full, x, xd, u, ur)
-    if full:  # ``usable`` from the one array (it is read every control step)
+    if missing:
+        xd[[i for i in range(7) if missing >> i & 1]] = np.nan
+    m = Measurement(step, time_ns, full, x, xd, u, ur, missing)
+    if full and not missing:  # ``usable`` from the one array (it is read every control step)
         m.__dict__["usable"] = bool(np.isfinite(g).all())
     return m
 
@@ -136,11 +144,13 @@ class Burst:
 
     def matches(self, m: Measurement) -> bool:
         """The sub-samples belong to ``m``'s step and are usable for its mode (V and V'
-        always; every derivative in full-state mode)."""
+        always; every measured derivative in full-state mode)."""
         if self.step != m.step or len(self.airspeed_ft_s) == 0:
             return False
         if m.full_state:
-            return bool(np.isfinite(self.airspeed_ft_s).all() and np.isfinite(self.x_dot).all())
+            xd = self.x_dot if not m.missing_derivatives else self.x_dot[
+                :, [i for i in range(7) if not m.missing_derivatives >> i & 1]]
+            return bool(np.isfinite(self.airspeed_ft_s).all() and np.isfinite(xd).all())
         return bool(np.isfinite(self.airspeed_ft_s).all() and np.isfinite(self.x_dot[:, 0]).all())
 
 

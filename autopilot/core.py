@@ -49,6 +49,7 @@ from autopilot.episode import Episode, EpisodeSettings
 from autopilot.learning.algorithm2 import RateDrivenFilters, measured_cost, model_cost
 from autopilot.learning.quadrature import running_weights
 from autopilot.learning.results import GainHolder, LearningResult
+from autopilot.learning.state_filters import StateVariableFilters
 from autopilot.modes import ModeMachine
 from autopilot.outcome import Outcome
 from autopilot.steadiness import SteadinessMonitor, SteadySignal
@@ -56,6 +57,8 @@ from hfa_bus import AutopilotMode, LearningPhase
 
 N_STATES = len(LEARNER_STATE_IDX)
 """Plant states the learner sees: x_c = [V, alpha, h, theta, q, eta, eta_dot]."""
+SVF_DEFAULT_RAD_S = 10.0
+"""Corner of the state-variable filters when the sensors leave derivatives out."""
 A2_ORDER = 6
 """Algorithm 2's filter order: the paper's 6-state design model (no h). With the altitude
 (order 7) the 297-column data were rank deficient (294..296): h is barely observable
@@ -89,6 +92,20 @@ class ControlSettings:
     observer_pole: float = -5.0
     airspeed_min_ft_s: float = 15.0 / 0.3048
     airspeed_max_ft_s: float = 30.0 / 0.3048
+    max_disagreement: float = 0.05
+    """Confidence check (``learning/confidence.py``): a gain whose data's halves disagree
+    by more than this (relative) is not applied; 0 skips the check."""
+    excursion_airspeed_ft_s: float = 0.5 / 0.3048
+    excursion_eta_rad: float = math.radians(0.5)
+    """An excitation that takes V or the dihedral this far from where it started is
+    stopped and the run rejected (the learning assumes a small motion about one point)."""
+    svf_rad_s: float = 0.0
+    """State-variable filters' corner (``learning/state_filters.py``): 0 uses them only
+    when the sensors leave derivatives out (then at ``SVF_DEFAULT_RAD_S``)."""
+    center_data: bool = False
+    """Remove each data column's mean before the solve (noisy sensors: the noise variance
+    is a constant offset of every ``int z (x) z`` row, and the identity holds for
+    differences of rows)."""
     setpoint_slew_ft_s2: float = 0.0
     """How fast the speed reference moves to a new setpoint (0: at once). The flexible
     wing swings with speed changes: at 5 deg a 1.5 m/s step moves the dihedral to
@@ -323,6 +340,7 @@ class AutopilotCore:
             n = n_min
         self._exc_sq = np.zeros(len(self._monitored))
         self._exc_n = 0
+        self._exc_origin = None
         seed = s.seed + 1000 * self.episodes + self._stage
         self.episode = Episode(EpisodeSettings(
             s.algorithm, s.n_z(), N_CTRL, self._h(), k, n, s.excitation_rms, s.band_rad_s,
@@ -398,7 +416,10 @@ class AutopilotCore:
             Q = model_cost(np.diag(self.s.a2_q_diag()), self.s.m_bar)  # paper's M_bar^T Q M_bar
         else:  # model-free cost on the measured error and the control rate
             Q = measured_cost(A2_ORDER, N_CTRL, 1, error_weight=self.s.q_diag[-1])
-        return ep.data(), Q, np.diag(self.s.r_diag), self.gain_in_use()
+        data = ep.data()
+        if self.s.center_data or self._svf is not None:
+            data = data.centered()
+        return data, Q, np.diag(self.s.r_diag), self.gain_in_use()
 
     def finish_learning(self, result: LearningResult) -> bool:
         """Apply an accepted result; keep the gain in use otherwise. Returns applied.
@@ -491,6 +512,7 @@ class AutopilotCore:
             self._prev = None
             if self.s.setpoint_slew_ft_s2 > 0 and math.isfinite(m.x[0]):
                 self.reference_ft_s = float(m.x[0])  # and ramp from the speed flown
+            self._svf = None  # the state-variable filters restart at rest here too
             if self.filters is not None:
                 # The filters run on the rates and start at rest (w = zeta' = 0): the
                 # parameterization x_p = M_u zeta_u + M_y zeta_y (Lemma 2) holds for
@@ -504,7 +526,13 @@ class AutopilotCore:
         self._move_reference(h)
         e = m.x[0] - self.reference_ft_s
         self.tracking_error_ft_s = m.x[0] - self.setpoint_ft_s
-        Z_step = self._panel_samples(m, burst, e)
+        V_step = m.u_rate[idx]
+        if self._use_svf(m):
+            Z_step, V_step = self._svf_samples(m, burst)
+            h_sub = self._svf_h
+        else:
+            Z_step = self._panel_samples(m, burst, e)
+            h_sub = (burst.h_sub_s if burst is not None and len(Z_step) > 2 else h)
         z = Z_step[-1]
         if self.filters is not None:  # the control law uses the measured error
             z = z.copy()
@@ -513,9 +541,10 @@ class AutopilotCore:
         ep = self.episode
         if (ep is not None and self._prev is not None and m.step == self._prev[0] + 1
                 and ep.phase is LearningPhase.EXCITATION and self._prev[2]):
-            h_sub = (burst.h_sub_s if burst is not None and len(Z_step) > 2 else h)
-            ep.add_step(m.step, Z_step, m.u_rate[idx], h_sub)
+            ep.add_step(m.step, Z_step, V_step, h_sub)
         exploring = ep is not None and ep.phase is LearningPhase.EXCITATION
+        if exploring and self._excursion(m):
+            exploring = False
         v = -self.gain_in_use() @ z
         if exploring:
             v = v + ep.exploration(m.t_s)
@@ -534,6 +563,99 @@ class AutopilotCore:
         self._last_t = m.t_s
         self._prev = (m.step, Z_step[-1], exploring, m.u[idx].copy())
         return self._u.copy()
+
+    def _excursion(self, m: Measurement) -> bool:
+        """Stop an excitation that moved V or the dihedral too far (and say so)."""
+        if self._exc_origin is None:
+            self._exc_origin = (float(m.x[0]), float(m.x[5]) if m.full_state else math.nan)
+            return False
+        v0, eta0 = self._exc_origin
+        dv = abs(m.x[0] - v0)
+        deta = abs(m.x[5] - eta0) if m.full_state else 0.0
+        if dv <= self.s.excursion_airspeed_ft_s and not deta > self.s.excursion_eta_rad:
+            return False
+        what = (f"airspeed moved {dv * 0.3048:.2f} m/s" if dv > self.s.excursion_airspeed_ft_s
+                else f"dihedral moved {math.degrees(deta):.2f} deg")
+        self.episode.abort(f"excitation stopped: {what}")
+        self.events.append(f"learning rejected: excitation stopped: {what}")
+        self._behaviour_K = None
+        self._next_stage_t = None
+        self.modes.learning_finished(self._run_applied)
+        return True
+
+    # -- noisy sensors: state-variable filters (learning/state_filters.py) --------------
+    def _use_svf(self, m: Measurement) -> bool:
+        """Filter every channel when the sensors leave derivatives out (or when asked)."""
+        return self.s.algorithm == 1 and (self.s.svf_rad_s > 0 or bool(m.missing_derivatives))
+
+    def _svf_samples(self, m: Measurement, burst: Burst | None):
+        """``(Z, V)``: the filtered z and v at the start of the step just ended, its
+        sub-samples and its end (the filters are stepped through the sub-samples: burst
+        values where the burst has them, the two Sensors samples interpolated otherwise).
+
+        Channels: the 7 states, the 7 derivatives (0 where not measured), e, v (2). z takes
+        a measured derivative filtered, or else the derivative of the filtered state;
+        theta' is the filtered q and eta' the filtered eta_dot (the kinematics).
+        """
+        lam = self.s.svf_rad_s if self.s.svf_rad_s > 0 else SVF_DEFAULT_RAD_S
+        xd = np.where(np.isfinite(m.x_dot), m.x_dot, 0.0)
+        v = m.u_rate[_U_P]
+        now = np.concatenate([m.x, xd, [m.x[0] - self.reference_ft_s], v])
+        f = self._svf
+        if f is None or f.lam != lam or not f.started or self._svf_prev is None:
+            f = self._svf = StateVariableFilters(len(now), lam)
+            f.reset(np.concatenate([m.x, xd, [now[14]], np.zeros(2)]))
+            self._svf_prev = now
+            self._svf_h = self._h()
+            z = self._svf_z(m)
+            return np.vstack([z, z]), np.zeros((2, 2))
+        ok = burst is not None and burst.matches(m)
+        n = len(burst.airspeed_ft_s) if ok else 1
+        h_sub = burst.h_sub_s if ok else self._h()
+        prev = self._svf_prev
+        Z = np.empty((n + 1, N_STATES + 1))
+        V = np.empty((n + 1, N_CTRL))
+        Z[0] = self._svf_z(m)
+        V[0] = f.value[15:17]
+        f.hold_from(slice(15, 17), v)  # the rate jumps at the step: constant over it
+        for j in range(n):
+            frac = (j + 1) / n
+            s_j = prev + frac * (now - prev)
+            s_j[15:17] = v  # the rate is constant over the step (the plant ramps commands)
+            if ok:
+                s_j[0] = burst.airspeed_ft_s[j]
+                bxd = burst.x_dot[j]
+                s_j[7:14] = np.where(np.isfinite(bxd), bxd, 0.0)
+                s_j[14] = burst.airspeed_ft_s[j] - self.reference_ft_s
+            f.step(s_j, h_sub)
+            Z[j + 1] = self._svf_z(m)
+            V[j + 1] = f.value[15:17]
+        self._svf_prev = now
+        self._svf_h = h_sub
+        return Z, V
+
+    def _svf_z(self, m: Measurement) -> np.ndarray:
+        f = self._svf
+        val, der = f.value, f.derivative
+        miss = m.missing_derivatives
+        z = np.empty(N_STATES + 1)
+        for k, i in enumerate((0, 1, 2)):  # V', alpha', h': measured, else differentiated
+            z[k] = der[i] if miss >> i & 1 else val[7 + i]
+        # theta' = q and eta' = eta_dot: read from the derivative channels, which the burst
+        # carries at every sub-sample (the gyros; the states only come with Sensors)
+        q_ch = 4 if miss >> 3 & 1 else 10
+        r_ch = 6 if miss >> 5 & 1 else 12
+        z[3] = val[q_ch]
+        z[4] = der[q_ch] if miss >> 4 & 1 else val[11]
+        z[5] = val[r_ch]
+        z[6] = der[r_ch] if miss >> 6 & 1 else val[13]
+        z[7] = val[14]
+        return z
+
+    _exc_origin: tuple[float, float] | None = None
+    _svf: StateVariableFilters | None = None
+    _svf_prev: np.ndarray | None = None
+    _svf_h: float = 0.01
 
     def _move_reference(self, h: float) -> None:
         gap = self.setpoint_ft_s - self.reference_ft_s

@@ -160,6 +160,11 @@ PARAMETERS: tuple[ParamDef, ...] = (
     # is already near the optimum (a refinement helped only the slow K0 of the paper).
     _i("IRL_REFINE", 0, 0, 5, "", "Refinement episodes from the learned gain per run"),
     _i("CTRL_BASELINE", 0, 0, 1, "", "1: fly the model-based LQR-PI baseline gain"),
+    # Noisy sensors (autopilot/learning/state_filters.py, confidence.py): the filters turn
+    # on by themselves when the sensors leave derivatives out.
+    _r("IRL_SVF_W", 0.0, 0.0, 200.0, "rad/s",
+       "State-variable filter corner (0: only without measured derivatives)"),
+    _r("IRL_CONF", 0.05, 0.0, 10.0, "", "Largest disagreement of a gain's data halves (0 off)"),
     _i("IRL_ALGO", 1, 1, 2, "", "1 full-state (Algorithm 1), 2 output feedback (Algorithm 2)"),
     _r("IRL_OBS_POLE", -5.0, -50.0, -0.1, "rad/s", "Algorithm 2 observer pole (all at this)"),
     # Algorithm 2's cost and initial gain. Model-based by default: on the nonlinear VFA the
@@ -185,6 +190,8 @@ PARAMETERS: tuple[ParamDef, ...] = (
     # Simulation parameters (as ArduPilot SITL's SIM_*): forwarded to a simulated plant.
     _r("SIM_ETA_DEG", 5.0, 0.0, 40.0, "deg",
        "Simulated plant's trim dihedral: set to move it in flight"),
+    _i("SIM_SENSORS", 0, 0, 1, "", "Simulated plant's sensor set: 0 ideal, 1 typical"),
+    _r("SIM_SNS_SCALE", 1.0, 0.0, 100.0, "", "Simulated plant's sensor noise scale"),
     _r("TEL_SYS_HZ", 1.0, 0.0, 50.0, "Hz", "SYS_STATUS stream rate (0 off)"),
     _r("TEL_HUD_HZ", 4.0, 0.0, 50.0, "Hz", "VFR_HUD stream rate (0 off)"),
     _r("TEL_ATT_HZ", 10.0, 0.0, 50.0, "Hz", "ATTITUDE stream rate (0 off)"),

@@ -27,7 +27,7 @@ from autopilot.boundary import (
     measurement_from_view,
 )
 from autopilot.core import AutopilotCore
-from autopilot.learning.algorithm1 import solve_policy_iteration
+from autopilot.learning.confidence import DEFAULT_MAX_DISAGREEMENT, solve_with_confidence
 from autopilot.outcome import Outcome
 from autopilot.state_store import StateStore, StateStoreError
 from hfa_bus import (
@@ -40,8 +40,10 @@ from hfa_bus import (
     PlantStatus,
     SensorBurst,
     Sensors,
+    SensorSetId,
     SimAction,
     SimControl,
+    SimSensors,
     publish_message,
     subscribe_messages,
 )
@@ -73,10 +75,10 @@ def jsonable(obj):
     return obj
 
 
-def _timed_solve(data, Q, R, K0):
-    """The learning solve (worker thread) and its wall time in seconds."""
+def _timed_solve(data, Q, R, K0, max_disagreement: float = DEFAULT_MAX_DISAGREEMENT):
+    """The learning solve with its confidence check (worker) and its wall time in s."""
     t0 = time.perf_counter()
-    result = solve_policy_iteration(data, Q, R, K0)
+    result = solve_with_confidence(data, Q, R, K0, max_disagreement=max_disagreement)
     return result, time.perf_counter() - t0
 
 
@@ -194,6 +196,21 @@ class AutopilotService:
             self._sim_requests, self.last_time_ns, SimAction.SET_ETA, 0, float(eta_rad),
             math.nan))
         self._emit(f"trim dihedral {math.degrees(eta_rad):.2f} deg requested")
+        return Outcome.ok()
+
+    def request_sensor_set(self, sensor_set: int, scale: float) -> Outcome:
+        """Ask a simulated plant to fly on another sensor set (``SimSensors``; SIM_SENSORS,
+        SIM_SNS_SCALE): the noise a real vehicle's sensors would have."""
+        try:
+            sid = SensorSetId(sensor_set)
+        except ValueError:
+            return Outcome.denied(f"no sensor set {sensor_set}")
+        if not (math.isfinite(scale) and 0.0 <= scale <= 100.0):
+            return Outcome.denied("sensor scale must be in 0..100")
+        self._sim_requests += 1
+        publish_message(self.bus, self.keys, SimSensors(self._sim_requests, self.last_time_ns,
+                                                        sid, 0, float(scale)))
+        self._emit(f"sensor set {sid.name.lower()} x{scale:g} requested")
         return Outcome.ok()
 
     def _trim_move_problem(self, eta_rad: float) -> Outcome:
@@ -314,7 +331,8 @@ class AutopilotService:
                 job = self.core.pending_solve()
                 if job is not None:
                     data, Q, R, K0 = job
-                    self._future = self._pool.submit(_timed_solve, data, Q, R, K0)
+                    self._future = self._pool.submit(_timed_solve, data, Q, R, K0,
+                                                     self.core.s.max_disagreement)
                 return
             if not self._future.done():
                 return

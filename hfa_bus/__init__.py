@@ -4,7 +4,7 @@ Messages (each defined once in :mod:`hfa_bus.messages`; SI units, float64,
 fixed little-endian layout)::
 
     Sensors, SensorBurst, ActuatorCommand, PlantStatus, GroundTruth, SimControl,
-    AutopilotStatus
+    SimSensors, AutopilotStatus
 
 Codec (pure)::
 
@@ -63,9 +63,11 @@ from hfa_bus.messages import (
     PlantStatus,
     SensorBurst,
     Sensors,
+    SensorSetId,
     SensorValid,
     SimAction,
     SimControl,
+    SimSensors,
     SyncMode,
     WatchdogState,
 )
@@ -80,7 +82,8 @@ __all__ = [
     "DecodeError", "DecodeReason", "Delivery", "DropCounter", "EncodeError", "GroundTruth",
     "Handle", "InvalidVehicleName", "Keys", "LearningPhase", "MeasurementMode", "MemoryBus",
     "MemoryNetwork", "MessageQueue", "PlantModel", "PlantStatus", "SensorValid", "Sensors",
-    "SensorBurst", "SimAction", "SimControl", "SyncMode", "WatchdogState", "ZenohBus",
+    "SensorBurst", "SensorSetId", "SimAction", "SimControl", "SimSensors", "SyncMode",
+    "WatchdogState", "ZenohBus",
     "ZenohConfig",
     "FloatView", "decode", "decode_floats", "encode", "encode_floats", "open_with_retry",
     "publish_message", "subscribe_messages",

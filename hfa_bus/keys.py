@@ -21,6 +21,7 @@ from hfa_bus.messages import (
     SensorBurst,
     Sensors,
     SimControl,
+    SimSensors,
     spec,
 )
 
@@ -95,6 +96,10 @@ class Keys:
     @property
     def sim_control(self) -> str:
         return self.topic(SimControl)
+
+    @property
+    def sim_sensors(self) -> str:
+        return self.topic(SimSensors)
 
     @property
     def autopilot_status(self) -> str:

@@ -70,7 +70,9 @@ class MeasurementMode(enum.IntEnum):
 
 
 class SensorValid(enum.IntFlag):
-    """Bits of ``Sensors.valid_mask``: bit set = the signal and its derivative are valid.
+    """Bits of ``Sensors.valid_mask``: bit i set = state i and its derivative are valid;
+    bit 8 + i set (``NO_D_*``) = state i is, but its derivative is not measured (a real
+    sensor set has no sensor for it: it is sent as NaN and the consumer estimates it).
 
     An invalid signal is also sent as NaN, but the mask is authoritative.
     """
@@ -82,8 +84,17 @@ class SensorValid(enum.IntFlag):
     Q = 1 << 4
     ETA = 1 << 5
     ETA_DOT = 1 << 6
+    NO_D_AIRSPEED = 1 << 8
+    NO_D_ALPHA = 1 << 9
+    NO_D_ALTITUDE = 1 << 10
+    NO_D_THETA = 1 << 11
+    NO_D_Q = 1 << 12
+    NO_D_ETA = 1 << 13
+    NO_D_ETA_DOT = 1 << 14
 
 
+NO_DERIVATIVE_SHIFT = 8
+"""``SensorValid.NO_D_*`` of state i is bit ``NO_DERIVATIVE_SHIFT + i``."""
 FULL_STATE_VALID = SensorValid(0x7F)
 """``valid_mask`` of a full-state ``Sensors`` message."""
 OUTPUT_ONLY_VALID = SensorValid.AIRSPEED
@@ -485,6 +496,25 @@ class SimControl:
     reserved: int = _wire("u32", "-", "0 (keeps the floats 8-byte aligned)", 0, 0)
     eta_rad: float = f64("rad", "RESET_TO_TRIM, SET_ETA: trim dihedral eta0", -_PI, _PI)
     speed_factor: float = f64("-", "SET_SPEED: sim time / wall time", 0.0, 1e3)
+
+
+class SensorSetId(enum.IntEnum):
+    """``SimSensors.sensor_set``: the plant's named sensor sets (``plant_sim.sensors``)."""
+
+    IDEAL = 0
+    TYPICAL = 1
+
+
+@message(type_id=8, key="sim_sensors", direction="anyone -> plant",
+         step="request sequence number chosen by the sender (echoed in logs)")
+class SimSensors:
+    """Fly the simulated plant on another sensor set from now on (``plant_sim.sensors``)."""
+
+    step: int = _step("")
+    time_ns: int = _time_ns()
+    sensor_set: SensorSetId = u32_enum(SensorSetId, "the named set")
+    reserved: int = _wire("u32", "-", "0 (keeps the floats 8-byte aligned)", 0, 0)
+    scale: float = f64("-", "multiplies every noise std and bias", 0.0, 100.0)
 
 
 @message(type_id=6, key="autopilot_status", direction="autopilot -> anyone",

@@ -19,6 +19,7 @@ from hfa_bus import (
     MeasurementMode,
     SensorBurst,
     Sensors,
+    SensorValid,
     encode_floats,
 )
 from hfa_bus.messages import ACTUATOR_FIELDS, BURST_MAX_SAMPLES, STATE_DERIVATIVE_FIELDS
@@ -44,28 +45,33 @@ def _fill_sensors(f, x, x_dot, u, u_rate, state_si, input_si, output_only):
         f[19 + i] = u_rate[i] * input_si[i]
 
 
-def sensors_fields(mode: MeasurementMode, x, x_dot, u, u_rate) -> tuple[tuple, np.ndarray]:
+def sensors_fields(mode: MeasurementMode, x, x_dot, u, u_rate,
+                   no_derivative: int = 0) -> tuple[tuple, np.ndarray]:
     """``(leading fields, float64 fields)`` of a ``Sensors`` message from imperial signals;
-    output-only mode sends NaN but V and V'. (Compiled: it runs every sensor period.)"""
+    output-only mode sends NaN but V and V'. ``no_derivative``: the ``SensorValid.NO_D_*``
+    bits of derivatives the sensor set does not measure (sent as NaN). (Compiled: it runs
+    every sensor period.)"""
     f = np.empty(24)
     output_only = mode is MeasurementMode.OUTPUT_ONLY
     _fill_sensors(f, np.asarray(x, dtype=np.float64), np.asarray(x_dot, dtype=np.float64),
                   np.asarray(u, dtype=np.float64), np.asarray(u_rate, dtype=np.float64),
                   STATE_TO_SI, INPUT_TO_SI, output_only)
-    return (mode, OUTPUT_ONLY_VALID if output_only else FULL_STATE_VALID), f
+    valid = (OUTPUT_ONLY_VALID | (no_derivative & SensorValid.NO_D_AIRSPEED) if output_only
+             else FULL_STATE_VALID | no_derivative)
+    return (mode, valid), f
 
 
-def sensors_message(step: int, time_ns: int, mode: MeasurementMode, x, x_dot, u, u_rate
-                    ) -> Sensors:
+def sensors_message(step: int, time_ns: int, mode: MeasurementMode, x, x_dot, u, u_rate,
+                    no_derivative: int = 0) -> Sensors:
     """A ``Sensors`` message from imperial signals; output-only mode sends NaN but V, V'."""
-    head, f = sensors_fields(mode, x, x_dot, u, u_rate)
+    head, f = sensors_fields(mode, x, x_dot, u, u_rate, no_derivative)
     return Sensors(step, time_ns, *head, *f.tolist())
 
 
-def sensors_payload(step: int, time_ns: int, mode: MeasurementMode, x, x_dot, u, u_rate
-                    ) -> bytes:
+def sensors_payload(step: int, time_ns: int, mode: MeasurementMode, x, x_dot, u, u_rate,
+                    no_derivative: int = 0) -> bytes:
     """The wire bytes of ``sensors_message(...)`` (the per-step path: no message object)."""
-    head, f = sensors_fields(mode, x, x_dot, u, u_rate)
+    head, f = sensors_fields(mode, x, x_dot, u, u_rate, no_derivative)
     return encode_floats(Sensors, step, time_ns, (int(head[0]), int(head[1])), f)
 
 

@@ -5,8 +5,9 @@ No clock, no bus: the service (``plant_sim.service``) decides when to call
 plant publishes is built here, through ``plant_sim.boundary`` (the only place
 units are converted).
 
-Sensor noise (optional, seeded) is added to the measured signals only; the
-ground truth stays exact. A diverged simulation (non-finite state, e.g. the
+Sensor errors (``plant_sim.sensors``: a named set, ``ideal`` by default; seeded) are
+applied to every measured sample, Sensors and SensorBurst alike; the ground truth stays
+exact. A diverged simulation (non-finite state, e.g. the
 aircraft left the atmosphere table) is reset to the trim and counted rather
 than raised: the loop never throws.
 """
@@ -29,8 +30,7 @@ from hfa_bus import (
     SyncMode,
     WatchdogState,
 )
-from hfa_bus.messages import ACTUATOR_WATCHDOG_S, DEFAULT_LOCKSTEP_TIMEOUT_S
-from hfa_bus.units import M_TO_FT
+from hfa_bus.messages import ACTUATOR_WATCHDOG_S, DEFAULT_LOCKSTEP_TIMEOUT_S, NO_DERIVATIVE_SHIFT
 from plant_sim.boundary import (
     burst_message,
     burst_payload,
@@ -42,6 +42,7 @@ from plant_sim.boundary import (
 )
 from plant_sim.linearize import design_model
 from plant_sim.params import DEFAULT_PARAMS, Variant
+from plant_sim.sensors import SensorModel, SensorSet, custom_noise_set, sensor_set
 from plant_sim.simulate import DEFAULT_PHYSICS_STEP_S, LinearPlant, NonlinearPlant
 from plant_sim.trim import check_eta, trim_at
 
@@ -65,6 +66,10 @@ class PlantConfig:
     noise_angle_rad: float = 0.0
     noise_rate_rad_s: float = 0.0
     seed: int = 0
+    sensor_set: str = "ideal"
+    """Named sensor set (``plant_sim.sensors``): ``ideal`` or ``typical``."""
+    sensor_scale: float = 1.0
+    """Multiplies every std and bias of the sensor set (1/100 of typical: 0.01)."""
     eta_rate_rad_s: float = math.radians(0.2)
     """How fast an in-flight trim move (``move_trim``) shifts the airframe's trim."""
 
@@ -79,6 +84,7 @@ class PlantConfig:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be >= 0 and finite, got {v}")
+        self.sensors()  # an unknown set or a bad scale: ValueError now, not in flight
         ratio = self.sensor_period_s / self.physics_step_s
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ValueError(f"sensor period {self.sensor_period_s} s must be a whole multiple "
@@ -92,6 +98,14 @@ class PlantConfig:
     @property
     def sensor_period_ns(self) -> int:
         return round(self.sensor_period_s * 1e9)
+
+    def sensors(self) -> SensorSet:
+        """The sensor set this configuration names (the older ``noise_*`` options, if
+        any is set, make a custom set with those stds)."""
+        if self.noise_airspeed_m_s or self.noise_angle_rad or self.noise_rate_rad_s:
+            return custom_noise_set(self.noise_airspeed_m_s, self.noise_angle_rad,
+                                    self.noise_rate_rad_s)
+        return sensor_set(self.sensor_set, self.sensor_scale)
 
 
 ENVELOPE = {  # state index: (name, low, high), imperial
@@ -133,7 +147,7 @@ class PlantCore:
     def __init__(self, config: PlantConfig) -> None:
         self.config = config
         self.params = DEFAULT_PARAMS.with_variant(config.variant)
-        self._rng = np.random.default_rng(config.seed)
+        self.set_sensors(config.sensors())
         self.commands_applied = 0
         self.commands_dropped = 0
         """Payloads rejected by the decoder plus non-finite commands (set by the service)."""
@@ -170,6 +184,9 @@ class PlantCore:
             self.sim = NonlinearPlant(self.trim.x, self.trim.u, self.params,
                                       self.config.physics_step_s, self.config.sensor_period_s)
         self.sim.record_substeps = True  # for the SensorBurst of every period
+        if hasattr(self, "sensor_model"):
+            self.sensor_model.reset()
+            self._measured_step = -1
         self.eta0_rad = eta
         self.step = 0
         self.watchdog = WatchdogState.NO_COMMAND_YET
@@ -289,31 +306,42 @@ class PlantCore:
             self.step = step
         self.step += 1
 
-    # -- outputs -------------------------------------------------------------------------
-    def _noise_std(self) -> np.ndarray | None:
-        """Sensor noise std per state (imperial; V in ft/s) for x and x_dot, or None."""
-        c = self.config
-        if not (c.noise_airspeed_m_s or c.noise_angle_rad or c.noise_rate_rad_s):
-            return None
-        return np.array([c.noise_airspeed_m_s * M_TO_FT, c.noise_angle_rad, 0.0,
-                         c.noise_angle_rad, c.noise_rate_rad_s, c.noise_angle_rad,
-                         c.noise_rate_rad_s])
+    # -- sensors -------------------------------------------------------------------------
+    def set_sensors(self, sset: SensorSet) -> None:
+        """Fly on another sensor set from now on (``SimSensors``; seeded as configured)."""
+        self.sensor_model = SensorModel(sset, self.config.seed)
+        self._no_derivative = sum(1 << (NO_DERIVATIVE_SHIFT + i)
+                                  for i in sset.missing_derivatives())
+        self._measured_rows: np.ndarray | None = None
+        self._measured_step = -1
 
+    def _measure(self) -> np.ndarray:
+        """The measured rows [x, x_dot] of this step: the physics sub-samples of the period
+        that just ended (at step 0 the state itself), through the sensor model once."""
+        if self._measured_step != self.step:
+            sub = self.sim.substeps
+            rows = (sub if len(sub) else
+                    np.concatenate([self.sim.x, self.sim.x_dot])[None, :])
+            self._measured_rows = self.sensor_model.apply(rows, self.config.physics_step_s)
+            self._measured_step = self.step
+        return self._measured_rows
+
+    # -- outputs -------------------------------------------------------------------------
     def _measured(self) -> tuple:
-        x, x_dot = self.sim.x, self.sim.x_dot
-        std = self._noise_std()
-        if std is not None:
-            x = x + std * self._rng.standard_normal(7)
-            x_dot = x_dot + std * self._rng.standard_normal(7)
+        if self.sensor_model.ideal:
+            x, x_dot = self.sim.x, self.sim.x_dot
+        else:  # the Sensors sample is the last sub-sample's reading: one sensor, one reading
+            last = self._measure()[-1]
+            x, x_dot = last[:7], last[7:]
         # actuators in the command frame: the airframe's trim-move shift is not the autopilot's
         rate = self.sim.u_rate
         if self._offset_rate is not None:
             rate = rate - self._offset_rate
         return (self.step, self.time_ns, self.config.measurement, x, x_dot,
-                self.sim.u - self._u_offset, rate)
+                self.sim.u - self._u_offset, rate, self._no_derivative)
 
     def sensors(self) -> Sensors:
-        """The measured signals of the current step (noise added if configured)."""
+        """The measured signals of the current step (through the sensor set)."""
         return sensors_message(*self._measured())
 
     def sensors_payload(self) -> bytes:
@@ -321,19 +349,15 @@ class PlantCore:
         return sensors_payload(*self._measured())
 
     def _substeps(self) -> tuple:
-        sub = self.sim.substeps.copy()
         c = self.config
-        std = self._noise_std()
-        if len(sub) and std is not None:
-            sub[:, :7] += std * self._rng.standard_normal(sub[:, :7].shape)
-            sub[:, 7:] += std * self._rng.standard_normal(sub[:, 7:].shape)
+        sub = self.sim.substeps
+        if len(sub) and not self.sensor_model.ideal:
+            sub = self._measure()
         return self.step, self.time_ns, c.measurement, sub, round(c.physics_step_s * 1e9)
 
     def burst(self) -> SensorBurst:
-        """The physics sub-samples of the period that ended at this step (none at step 0).
-
-        Noise, if configured, is added as for ``sensors``, independently per sub-sample.
-        """
+        """The physics sub-samples of the period that ended at this step (none at step 0),
+        through the sensor model (the last one is the ``Sensors`` sample)."""
         return burst_message(*self._substeps())
 
     def burst_payload(self) -> bytes:

@@ -36,6 +36,12 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="physics step in s (a divisor of the sensor period)")
     p.add_argument("--speed", type=float, default=float(env("HFA_SPEED", "1")),
                    help="real time only: sim time per wall time")
+    p.add_argument("--sensors", default=env("HFA_SENSORS", "ideal"),
+                   help="sensor set: ideal (exact, every derivative) or typical (noisy; "
+                        "alpha', q', eta_dot' not measured): plant_sim/sensors.py")
+    p.add_argument("--sensor-scale", type=float,
+                   default=float(env("HFA_SENSOR_SCALE", "1")),
+                   help="multiplies the set's noise std and bias (1/100 of typical: 0.01)")
     p.add_argument("--noise-airspeed", type=float, default=0.0, help="sensor noise std, m/s")
     p.add_argument("--noise-angle", type=float, default=0.0, help="sensor noise std, rad")
     p.add_argument("--noise-rate", type=float, default=0.0, help="sensor noise std, rad/s")
@@ -61,7 +67,8 @@ def config_from_args(args) -> PlantConfig:
         eta0_rad=math.radians(args.eta_deg), sensor_period_s=1.0 / args.sensor_hz,
         physics_step_s=args.physics_step, speed_factor=args.speed,
         noise_airspeed_m_s=args.noise_airspeed, noise_angle_rad=args.noise_angle,
-        noise_rate_rad_s=args.noise_rate, seed=args.seed)
+        noise_rate_rad_s=args.noise_rate, seed=args.seed, sensor_set=args.sensors,
+        sensor_scale=args.sensor_scale)
 
 
 def run(args) -> int:
@@ -96,7 +103,8 @@ def run(args) -> int:
         raise
     stops.add(service.stop)  # from the watcher thread, never from the handler
     print(f"plant {config.vehicle}: {args.sync}, {args.model}, {args.measurement} sensors at "
-          f"{args.sensor_hz:g} Hz, eta0 = {args.eta_deg:g} deg", flush=True)
+          f"{args.sensor_hz:g} Hz ({config.sensors().name}), eta0 = {args.eta_deg:g} deg",
+          flush=True)
     try:
         service.run()
     finally:

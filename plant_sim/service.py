@@ -32,12 +32,14 @@ from hfa_bus import (
     MessageQueue,
     SimAction,
     SimControl,
+    SimSensors,
     SyncMode,
     WatchdogState,
     publish_message,
 )
 from plant_sim.boundary import command_floats_to_imperial
 from plant_sim.core import PlantConfig, PlantCore
+from plant_sim.sensors import SensorSetName, sensor_set
 
 log = logging.getLogger("plant_sim.service")
 STATUS_PERIOD_S = 0.5
@@ -97,6 +99,7 @@ class PlantService:
         self._control_drops = DropCounter(self.keys.sim_control)
         self._controls = MessageQueue(bus, self.keys.sim_control, SimControl,
                                       self._control_drops)
+        self._sensor_requests = MessageQueue(bus, self.keys.sim_sensors, SimSensors)
         self._token = bus.declare_liveliness(self.keys.alive_plant)
         self._last_status_wall = -math.inf
         self._last_watchdog = None
@@ -111,7 +114,8 @@ class PlantService:
         return self._command_drops.total
 
     def close(self) -> None:
-        for h in (self._commands, self._command_handle, self._controls, self._token):
+        for h in (self._commands, self._command_handle, self._controls,
+                  self._sensor_requests, self._token):
             if h is not None:
                 h.close()
         # What the bus brought in, for the post-mortem: malformed payloads are only counted
@@ -157,6 +161,13 @@ class PlantService:
     def _serve_controls(self) -> None:
         for req in self._controls.drain():
             self._handle_control(req)
+        for req in self._sensor_requests.drain():
+            try:
+                sset = sensor_set(SensorSetName(int(req.sensor_set)), req.scale)
+                self.core.set_sensors(sset)
+                log.info("sensor set now %s", sset.name)
+            except ValueError as exc:  # keep flying on the set in use, say why
+                log.warning("sensor set refused: %s", exc)
 
     def _handle_control(self, req: SimControl) -> None:
         core = self.core

@@ -55,6 +55,18 @@ class IrlData:
         full[:, iu[1], iu[0]] = self.I_zz_distinct
         return full.reshape(self.n_intervals, -1)
 
+    def centered(self) -> IrlData:
+        """The rows minus their column means: eq. (26) holds row by row and has no
+        constant term, so it holds for differences of rows too, while a constant offset
+        of the regressors drops out. Noisy sensors give exactly that: each interval's
+        ``int z (x) z`` carries the (stationary) noise covariance times dT, and
+        ``int z (x) v`` its share through the feedback v = -K z. Costs one row."""
+        def c(a):
+            return a - a.mean(axis=0, keepdims=True)
+
+        return IrlData(c(self.delta_zz), c(self.I_zz_distinct), c(self.I_zv), self.n_z,
+                       self.m, self.interval_s, self.n_dropped)
+
     def rows(self, start: int = 0, stop: int | None = None) -> IrlData:
         """A copy holding rows ``start:stop`` only."""
         s = slice(start, stop)

@@ -94,7 +94,8 @@ class PanelAccumulator:
 
     def add_step(self, step: int, Z, v, h_sub: float) -> bool:
         """One control step: samples ``Z`` (n_sub + 1, n_z) from its start to its end
-        (sub-step ``h_sub``) and the constant rate ``v`` (m,) applied over it.
+        (sub-step ``h_sub``) and the constant rate ``v`` (m,) applied over it, or ``v`` at
+        the same sub-samples (n_sub + 1, m) when it is not constant over the step.
 
         Returns True when this step completed an interval (a new data row).
         """
@@ -102,7 +103,8 @@ class PanelAccumulator:
             return False
         Z = np.asarray(Z, float)
         v = np.asarray(v, float)
-        ok = (Z.ndim == 2 and Z.shape[1] == self.n_z and Z.shape[0] >= 2 and v.shape == (self.m,)
+        v_ok = v.shape == (self.m,) or (v.ndim == 2 and v.shape == (Z.shape[0], self.m))
+        ok = (Z.ndim == 2 and Z.shape[1] == self.n_z and Z.shape[0] >= 2 and v_ok
               and np.all(np.isfinite(Z)) and np.all(np.isfinite(v)) and h_sub > 0)
         contiguous = self._last_step is None or step == self._last_step + 1
         same_h = self._h is None or abs(h_sub - self._h) <= 1e-9 * h_sub
@@ -115,7 +117,10 @@ class PanelAccumulator:
             self._h = h_sub
         w = self._w(Z.shape[0] - 1, h_sub)
         self._izz += np.einsum("s,sa,sb->ab", w, Z, Z)[self._iu]
-        self._izv += np.outer(v, w @ Z).ravel()
+        if v.ndim == 1:
+            self._izv += np.outer(v, w @ Z).ravel()
+        else:  # v at every sub-sample (filtered signals: smooth, not constant)
+            self._izv += np.einsum("s,sa,sb->ab", w, v, Z).ravel()
         self._steps += 1
         self._last_step = step
         self._t_interval += h_sub * (Z.shape[0] - 1)

@@ -18,7 +18,7 @@ def test_type_ids_and_keys_are_unique():
     assert len({s.key_suffix for s in specs}) == len(specs)
     assert [s.name for s in specs] == ["Sensors", "ActuatorCommand", "PlantStatus",
                                        "GroundTruth", "SimControl", "AutopilotStatus",
-                                       "SensorBurst"]
+                                       "SensorBurst", "SimSensors"]
 
 
 def test_body_offsets_are_contiguous_and_floats_8_byte_aligned(msg_spec):
@@ -60,10 +60,15 @@ def test_sensors_carry_state_derivatives_and_actuators_in_model_order():
     assert tuple(cmd) == m.ACTUATOR_FIELDS
 
 
-def test_valid_masks_cover_one_bit_per_state():
-    assert len(m.SensorValid) == len(m.STATE_FIELDS)
-    assert m.FULL_STATE_VALID == sum(b.value for b in m.SensorValid)
+def test_valid_masks_cover_one_bit_per_state_and_one_per_unmeasured_derivative():
+    state_bits = [b for b in m.SensorValid if b.value < 1 << m.NO_DERIVATIVE_SHIFT]
+    missing_bits = [b for b in m.SensorValid if b.value >= 1 << m.NO_DERIVATIVE_SHIFT]
+    assert len(state_bits) == len(missing_bits) == len(m.STATE_FIELDS)
+    assert m.FULL_STATE_VALID == sum(b.value for b in state_bits)
     assert m.OUTPUT_ONLY_VALID == m.SensorValid.AIRSPEED
+    for i, (state, missing) in enumerate(zip(state_bits, missing_bits, strict=True)):
+        assert state.value == 1 << i and missing.value == 1 << (m.NO_DERIVATIVE_SHIFT + i)
+        assert missing.name == "NO_D_" + state.name
 
 
 def test_messages_are_frozen():
