@@ -102,7 +102,8 @@ def _serve(args, zconf, stops=None) -> int:
     try:
         app = build_autopilot(bus, args.vehicle, args.state_dir, model_path=args.model,
                               algorithm=args.algorithm, mavlink_plan=plan,
-                              tlog_path=args.tlog, signing_key=key, seed=args.seed)
+                              tlog_path=args.tlog, signing_key=key, seed=args.seed,
+                              solver_process=True)
     except (ValueError, OSError) as exc:
         bus.close()
         print(f"python -m autopilot: error: {exc}", file=sys.stderr)

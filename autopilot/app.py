@@ -38,9 +38,12 @@ class Autopilot:
 def build_autopilot(bus: Bus, vehicle: str, state_dir: str | Path, *,
                     model_path: str | None = None, algorithm: int | None = None,
                     mavlink_plan=None, tlog_path: str | None = None,
-                    signing_key: bytes | None = None, seed: int = 0) -> Autopilot:
+                    signing_key: bytes | None = None, seed: int = 0,
+                    solver_process: bool = False) -> Autopilot:
     """Parameters (persisted in ``state_dir``), core with the stored learned gain, service,
-    and (if ``mavlink_plan`` is given) the MAVLink server, started."""
+    and (if ``mavlink_plan`` is given) the MAVLink server, started. ``solver_process``:
+    learning solves and records in a process of their own (``autopilot.solver_process``:
+    what the entry points use; tests on the in-memory bus keep them in a thread)."""
     store = StateStore(state_dir)
     params = ParameterStore(store)
     if params.load_error:
@@ -55,7 +58,13 @@ def build_autopilot(bus: Bus, vehicle: str, state_dir: str | Path, *,
     learned = load_learned_gain(store, settings.algorithm, settings.n_z())
     core = AutopilotCore(settings, setpoint_ft_s=float(values["AS_CRUISE"]) * M_TO_FT,
                          learned_K=learned)
-    service = AutopilotService(bus, core, vehicle, store)
+    solver = None
+    if solver_process:
+        from autopilot.solver_process import SolverProcess
+
+        solver = SolverProcess(state_dir)
+        solver.start()  # now: a spawned interpreter takes about a second to be ready
+    service = AutopilotService(bus, core, vehicle, store, solver=solver)
     if learned is not None:
         log.info("learned gain reloaded from %s", store.path("learned_gain"))
 
@@ -119,6 +128,9 @@ def build_autopilot(bus: Bus, vehicle: str, state_dir: str | Path, *,
         from autopilot.vehicle_adapter import AutopilotVehicle
 
         vehicle_view = AutopilotVehicle(service, params)
+        # The mirror (IRL_K*, IRL_STATUS) before the first ground station can ask: read-only
+        # outputs are not kept in the parameter file, the learned gain is.
+        vehicle_view.publish_learning_parameters()
         server = MavlinkServer(vehicle_view, params, mavlink_plan, signing_key=signing_key,
                                tlog_path=tlog_path)
         server.start()

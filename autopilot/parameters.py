@@ -336,7 +336,12 @@ class ParameterStore:
             if changed:
                 previous = self._values
                 self._values = proposal
-                if not self._persist():
+                # Read-only outputs (learned-gain mirror, learning status) are the
+                # autopilot's own, rebuilt at start-up from the learned gain: writing the
+                # file (with an fsync) for them would put disk I/O on the learning's
+                # hand-off for nothing. They are stored with the next writable change.
+                outputs_only = all(self._by_name[n].read_only for n in changed)
+                if not outputs_only and not self._persist():
                     self._values = previous
                     return SetResult(False, current, f"not stored: {self.save_error}")
             listeners = list(self._listeners)

@@ -26,7 +26,7 @@ from autopilot.boundary import (
     command_payload,
     measurement_from_view,
 )
-from autopilot.core import AutopilotCore
+from autopilot.core import AutopilotCore, worse_than_in_use
 from autopilot.learning.confidence import DEFAULT_MAX_DISAGREEMENT, solve_with_confidence
 from autopilot.outcome import Outcome
 from autopilot.state_store import StateStore, StateStoreError
@@ -114,7 +114,7 @@ class AutopilotService:
 
     def __init__(self, bus: Bus, core: AutopilotCore, vehicle: str, store: StateStore,
                  clock: Callable[[], float] = time.monotonic,
-                 data_timeout_s: float = 0.5) -> None:
+                 data_timeout_s: float = 0.5, solver=None) -> None:
         self.bus = bus
         self.core = core
         self.keys = Keys(vehicle)
@@ -141,7 +141,14 @@ class AutopilotService:
         self._plant_status_sub = subscribe_messages(bus, self.keys.plant_status, PlantStatus,
                                                     self._on_plant_status)
         self._sim_requests = 0
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="irl-solve")
+        self.solver = solver
+        self._saves: list = []
+        self._pending_result = None
+        """A ``SolverProcess`` (``python -m autopilot``): solves and the episode record in
+        a process of their own, so that they never hold the control path's interpreter
+        lock. None (tests): a worker thread here."""
+        self._pool = (ThreadPoolExecutor(max_workers=1, thread_name_prefix="irl-solve")
+                      if solver is None else None)
         self._future: Future | None = None
         self._last_sensor_wall = -math.inf
         self._last_status_wall = -math.inf
@@ -230,7 +237,10 @@ class AutopilotService:
         self._stop.set()
 
     def close(self) -> None:
-        self._pool.shutdown(wait=False, cancel_futures=True)
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+        if self.solver is not None:
+            self.solver.close()
         for h in (self._sensors, self._bursts, self._token, self._watch,
                   self._plant_status_sub):
             h.close()
@@ -274,6 +284,8 @@ class AutopilotService:
                     if self.core.modes.mode is not was:
                         self._emit(f"no sensors for {self.data_timeout_s:.1f} s: failsafe")
             self._service_learning()
+            if self.solver is not None:
+                self._service_saves()
             self._drain_events()
             self._run_tick_hooks()
             mode = self.core.modes.mode
@@ -326,14 +338,17 @@ class AutopilotService:
                              delivery=Delivery.LOCKSTEP)
 
     def _service_learning(self) -> None:
-        with self.lock:
-            if self._future is None:
+        if self._future is None:
+            with self.lock:
                 job = self.core.pending_solve()
-                if job is not None:
-                    data, Q, R, K0 = job
-                    self._future = self._pool.submit(_timed_solve, data, Q, R, K0,
-                                                     self.core.s.max_disagreement)
-                return
+                limit = self.core.s.max_disagreement
+            if job is not None:  # handed over outside the lock: a few MB to copy
+                args = (*job, limit)
+                self._future = (self._pool.submit(_timed_solve, *args)
+                                if self.solver is None else
+                                self.solver.submit("solve", *args))
+            return
+        with self.lock:
             if not self._future.done():
                 return
             fut, self._future = self._future, None
@@ -346,14 +361,42 @@ class AutopilotService:
                 self._emit(f"learning rejected: solver error: {exc}")
                 return
             data = self.core.episode.data() if self.core.episode is not None else None
-            applied = self.core.finish_learning(result)
-            verdict = self.core.last_result or result  # after the core's own checks
-            self._persist_episode(verdict, data, applied)
-            if applied:
-                self._persist(verdict)
+            if self.solver is None:
+                self._finish(result, data)
+                return
+            # Records first, in the worker, then the verdict: a ground station acked "done"
+            # reads last_episode.json and learned_gain.json as they are after this run.
+            verdict = worse_than_in_use(result)
+            records = [(EPISODE_RECORD, self._episode_record(verdict, data, verdict.accepted))]
+            if verdict.accepted:
+                records.append((GAIN_RECORD, self._gain_record(verdict)))
+            self._pending_result = result
+        self._saves = [self.solver.submit("save", *r) for r in records]  # outside the lock
+
+    def _service_saves(self) -> None:
+        """The solver process's saves of a result done: hand the result to the core."""
+        if self._pending_result is None or not all(f.done() for f in self._saves):
+            return
+        for f in self._saves:
+            if f.exception() is not None:
+                self._emit(f"learning records NOT persisted: {f.exception()}")
+        with self.lock:
+            result, self._pending_result, self._saves = self._pending_result, None, []
+            self.core.finish_learning(result)
             # Still under the lock: a ground station acked "done" must not read the
             # parameter mirror (IRL_K_VALID, IRL_K*) from before the result.
             self._run_tick_hooks()
+
+    def _finish(self, result, data) -> None:
+        """Hand a result to the core and persist here (no solver process: tests)."""
+        applied = self.core.finish_learning(result)
+        verdict = self.core.last_result or result  # after the core's own checks
+        self._persist_episode(verdict, data, applied)
+        if applied:
+            self._persist(verdict)
+        # Still under the lock: a ground station acked "done" must not read the
+        # parameter mirror (IRL_K_VALID, IRL_K*) from before the result.
+        self._run_tick_hooks()
 
     def _run_tick_hooks(self) -> None:
         for hook in self.tick_hooks:
@@ -362,15 +405,17 @@ class AutopilotService:
             except Exception:  # a hook must never stop the control loop
                 log.exception("tick hook failed")
 
-    def _persist(self, result) -> None:
-        core = self.core
-        record = {
-            "algorithm": core.s.algorithm, "K": np.asarray(result.K).tolist(),
+    def _gain_record(self, result) -> dict:
+        return {
+            "algorithm": self.core.s.algorithm, "K": np.asarray(result.K).tolist(),
             "iterations": result.iterations, "rank": result.rank,
             "n_unknowns": result.n_unknowns, "condition_number": result.condition_number,
             "residual": result.residual, "n_intervals": result.n_intervals,
             "saved_wall_time": time.time(),
         }
+
+    def _persist(self, result) -> None:
+        record = self._gain_record(result)
         try:
             self.store.save(GAIN_RECORD, jsonable(record))
         except Exception as exc:
@@ -379,8 +424,17 @@ class AutopilotService:
     def _persist_episode(self, result, data, applied: bool) -> None:
         """The last episode's data and diagnostics (accepted or not), for reports and
         post-mortems: the IRL data rows, the P_i / K_i history and the verdict."""
+        try:
+            self.store.save(EPISODE_RECORD, jsonable(self._episode_record(result, data,
+                                                                          applied)))
+        except Exception as exc:
+            self._emit(f"learning data NOT persisted: {exc}")
+
+    def _episode_record(self, result, data, applied: bool) -> dict:
+        """The record as arrays: ``jsonable`` (in the solver process if there is one) makes
+        it JSON."""
         def arr(a):
-            return None if a is None else np.asarray(a).tolist()
+            return None if a is None else np.asarray(a)
 
         core = self.core
         record = {
@@ -401,10 +455,7 @@ class AutopilotService:
                 "I_zv": arr(data.I_zv), "n_dropped": data.n_dropped},
             "saved_wall_time": time.time(),
         }
-        try:
-            self.store.save(EPISODE_RECORD, jsonable(record))
-        except Exception as exc:
-            self._emit(f"learning data NOT persisted: {exc}")
+        return record
 
     def _drain_events(self) -> None:
         with self.lock:

@@ -82,10 +82,21 @@ def test_unchanged_set_does_not_notify():
 def test_values_persist_and_reload(tmp_path):
     p = ParameterStore(StateStore(tmp_path))
     assert p.set("AS_MAX", 28.5).ok
-    assert p.set_internal(gain_name(1, 7), -0.25).ok
     q = ParameterStore(StateStore(tmp_path))
-    assert q.get("AS_MAX") == 28.5 and q.get(gain_name(1, 7)) == -0.25
-    assert q.load_error == ""
+    assert q.get("AS_MAX") == 28.5 and q.load_error == ""
+
+
+def test_read_only_outputs_are_not_written_on_their_own_but_with_the_next_change(tmp_path):
+    # The learned-gain mirror is rebuilt from the learned gain at start-up: no disk I/O
+    # (an fsync) on the learning's hand-off for it.
+    p = ParameterStore(StateStore(tmp_path))
+    assert p.set("AS_MAX", 22.0).ok
+    before = (tmp_path / "parameters.json").read_bytes()
+    assert p.set_internal(gain_name(1, 7), -0.25).ok and p.get(gain_name(1, 7)) == -0.25
+    assert (tmp_path / "parameters.json").read_bytes() == before
+    assert p.set("AS_MAX", 22.25).ok
+    q = ParameterStore(StateStore(tmp_path))
+    assert q.get("AS_MAX") == 22.25 and q.get(gain_name(1, 7)) == -0.25
 
 
 def test_corrupt_file_keeps_defaults_reports_and_keeps_the_file(tmp_path):
