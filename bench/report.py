@@ -223,7 +223,29 @@ def _fig_envelope(out: Path, plt, runs, Q, R) -> tuple[list[float], list[float]]
     return ol_max, cl_max
 
 
-def run(out: Path = OUT, n_repeats: int = N_REPEATS, envelope_deg=ENVELOPE_DEG) -> Path:
+def noise_section(seeds, scales) -> list[str]:
+    """The noise ladder (issue 15) for both algorithms: Markdown lines."""
+    from bench.noise_ladder import ladder, summary_rows
+
+    lines = ["## Learning on noisy sensors", "",
+             "The autopilot core and the plant core (the services' code, one loop, no bus), "
+             "nonlinear plant at 5 deg, the `typical` sensor set scaled, default parameters, "
+             f"one run per seed ({len(seeds)} seeds per row) from the start gain. Cost gap of "
+             "the gain in use after an applied run; excursions while exciting; the reasons of "
+             "the others. autopilot/learning/README.md, 'Noisy sensors', says why the noisy "
+             "rows are refused or rejected.", ""]
+    head = ("| sensors | applied | gap median | gap worst | airspeed excursion (m/s) | "
+            "dihedral excursion (deg) | refused / rejected: reasons |\n"
+            "| --- | --- | --- | --- | --- | --- | --- |")
+    for algorithm in (1, 2):
+        runs = ladder(scales, seeds, algorithm)
+        what = " (V and the actuators only)" if algorithm == 2 else ""
+        lines += [f"Algorithm {algorithm}{what}:", "", head, *summary_rows(runs), ""]
+    return lines
+
+
+def run(out: Path = OUT, n_repeats: int = N_REPEATS, envelope_deg=ENVELOPE_DEG,
+        noise_seeds=range(10), noise_scales=None) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     plt = _plt()
     Qw, Rw = autopilot_weights()
@@ -417,6 +439,9 @@ def run(out: Path = OUT, n_repeats: int = N_REPEATS, envelope_deg=ENVELOPE_DEG) 
         lines += a2_lines
         _fig17(out, plt, solve_ms, gaps, a2["solve_ms"], a2["gaps"])
         err_lin, gap_lin, rec_lin = linear_plant_learning(tmp)
+    from bench.noise_ladder import SCALES
+
+    lines += noise_section(noise_seeds, noise_scales or SCALES)
     lines += ["## The same learning run on the linear plant", "",
               "plant_sim's linearization as the plant (`--model linear`), same services and "
               f"defaults, one run from the factory gain: {rec_lin['iterations']} iterations, "

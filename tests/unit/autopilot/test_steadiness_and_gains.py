@@ -11,15 +11,14 @@ import numpy as np
 import pytest
 
 from autopilot.baseline import FACTORY_Q_DIAG, factory_gain, load_design_model, with_model
-from autopilot.boundary import burst_from_message, command_message, measurement_from_sensors
 from autopilot.core import GAIN_FACTORY, GAIN_K0, GAIN_LEARNED, AutopilotCore, ControlSettings
-from autopilot.learning.algorithm1 import solve_policy_iteration
 from autopilot.learning.augmented import augment, is_stabilizing, relative_cost_gap
 from autopilot.parameters import ParameterStore
 from autopilot.service import load_learned_gain
 from autopilot.settings import control_settings
 from autopilot.state_store import StateStore
 from autopilot.steadiness import SteadinessMonitor, SteadySignal
+from bench import offline
 from hfa_bus import AutopilotMode
 from plant_sim.core import PlantConfig, PlantCore
 from plant_sim.linearize import design_model
@@ -66,15 +65,7 @@ def test_the_window_must_be_full_and_a_non_finite_sample_restarts_it():
 
 
 def _fly(core, plant, seconds):
-    for _ in range(int(seconds * 100)):
-        msg = plant.sensors()
-        burst = burst_from_message(plant.burst()) if plant.step else None
-        u = core.step(measurement_from_sensors(msg), burst)
-        plant.apply_command(command_message(msg.step, msg.time_ns, u))
-        plant.advance()
-        job = core.pending_solve()
-        if job is not None:
-            core.finish_learning(solve_policy_iteration(*job))
+    offline.fly(core, plant, seconds)
 
 
 def _settings(**values):
@@ -164,3 +155,41 @@ def test_a_stored_learned_gain_is_flown_as_learned_and_speed_changes_are_allowed
     core = AutopilotCore(_settings(), learned_K=np.ones((2, 8)))
     assert core.gain_source == GAIN_LEARNED and core.modes.has_learned_gain
     np.testing.assert_array_equal(core.gain_in_use(), np.ones((2, 8)))
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.1])
+def test_on_typical_sensors_the_vehicle_flies_and_never_takes_a_worse_gain(scale):
+    # Measured (learning/README.md, "Noisy sensors"): at typical noise and at 1/10 of it
+    # the learning is refused (not steady: the noise moves the slow modes) or rejected;
+    # whatever happens, the gain in use stays and the aircraft keeps flying.
+    core = AutopilotCore(_settings())
+    plant = PlantCore(PlantConfig(sensor_set="typical", sensor_scale=scale, seed=4))
+    before = core.gain.K
+    _fly(core, plant, 12.0)
+    outcome = core.start_learning()
+    _fly(core, plant, 40.0)
+    assert plant.resets_on_divergence == 0
+    assert abs(plant.sim.x[0] - 68.0) * 0.3048 < 0.5
+    assert core.modes.mode is not AutopilotMode.LEARNING
+    if outcome.accepted and core.gain_source == GAIN_LEARNED:  # applied: must be better
+        system = augment(*design_model(math.radians(5.0)).control_model)
+        s = core.s
+        Q, R = np.diag(s.q_diag), np.diag(s.r_diag)
+        assert relative_cost_gap(system, core.gain.K, Q, R) <= relative_cost_gap(
+            system, before, Q, R)
+    else:
+        np.testing.assert_array_equal(core.gain.K, before)
+
+
+def test_an_excitation_that_moves_the_dihedral_too_far_is_stopped_and_changes_nothing():
+    core = AutopilotCore(_settings(EXC_RMS=0.02, EXC_W_MIN=0.2))
+    plant = PlantCore(PlantConfig())
+    before = core.gain.K
+    _fly(core, plant, 11.0)
+    assert core.start_learning().accepted
+    _fly(core, plant, 30.0)
+    assert core.modes.mode is AutopilotMode.HOLD and core.episode.phase.name == "REJECTED"
+    assert "excitation stopped" in core.episode.reason
+    assert any("excitation stopped" in e for e in core.events)
+    np.testing.assert_array_equal(core.gain.K, before)
+    assert plant.resets_on_divergence == 0

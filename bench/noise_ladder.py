@@ -1,0 +1,102 @@
+"""Learning on noisy sensors (issue 15): one learning run per seed and noise level.
+
+The autopilot's core and the plant's core (the services' own code, stepped in one loop
+without the bus: the same data, hundreds of times faster than real time) on the nonlinear
+plant at 5 deg, the ``typical`` sensor set scaled, the autopilot's default parameters. For
+each run: what happened (applied, rejected with its reason, refused to start with its
+reason), the cost gap of the gain in use afterwards against the Riccati gain of plant_sim's
+linearization, and the largest airspeed and dihedral excursions while exciting.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from autopilot.baseline import cost_gap, load_design_model, with_model
+from autopilot.core import AutopilotCore
+from autopilot.parameters import ParameterStore
+from autopilot.settings import control_settings
+from bench import offline
+from hfa_bus import AutopilotMode, MeasurementMode
+from plant_sim.core import PlantConfig, PlantCore
+
+SCALES = (0.0, 0.01, 0.1, 1.0)
+"""Noise levels: ideal, then typical x 1/100, 1/10, 1."""
+STEADY_WAIT_S = 120.0
+
+
+@dataclass(frozen=True)
+class LadderRun:
+    scale: float
+    seed: int
+    outcome: str
+    """``applied``, ``rejected: <reason>`` or ``refused: <reason>``."""
+    gap: float
+    airspeed_excursion_m_s: float
+    dihedral_excursion_deg: float
+
+
+def one_run(scale: float, seed: int, algorithm: int = 1, overrides: dict | None = None
+            ) -> LadderRun:
+    values = ParameterStore().values()
+    values["IRL_ALGO"] = algorithm
+    values.update(overrides or {})
+    settings = with_model(control_settings(values, seed=seed), load_design_model())
+    model = load_design_model()
+    core = AutopilotCore(settings)
+    plant = PlantCore(PlantConfig(
+        sensor_set="typical" if scale > 0 else "ideal", sensor_scale=scale or 1.0,
+        seed=seed, measurement=(MeasurementMode.FULL_STATE if algorithm == 1
+                                else MeasurementMode.OUTPUT_ONLY)))
+    v0, eta0 = plant.sim.x[0], plant.sim.x[5]
+    excursions = [0.0, 0.0]
+
+    def step() -> None:
+        offline.step(core, plant)
+        if core.modes.mode is AutopilotMode.LEARNING:
+            excursions[0] = max(excursions[0], abs(plant.sim.x[0] - v0) * 0.3048)
+            excursions[1] = max(excursions[1], math.degrees(abs(plant.sim.x[5] - eta0)))
+
+    for _ in range(int(STEADY_WAIT_S * 100)):
+        step()
+        if plant.step > 100 * (settings.steady_time_s + 1) and core.steady()[0]:
+            break
+    started = core.start_learning()
+    if started.accepted:
+        while core.modes.mode is AutopilotMode.LEARNING:
+            step()
+        result = core.last_result
+        outcome = ("applied" if core.run_applied else
+                   f"rejected: {core.episode.reason or (result.reason if result else '')}")
+    else:
+        outcome = f"refused: {started.reason}"
+    return LadderRun(scale, seed, outcome, float(cost_gap(model, core.gain.K, settings)),
+                     *excursions)
+
+
+def ladder(scales=SCALES, seeds=range(10), algorithm: int = 1) -> list[LadderRun]:
+    return [one_run(s, seed, algorithm) for s in scales for seed in seeds]
+
+
+def summary_rows(runs: list[LadderRun]) -> list[str]:
+    """Markdown table rows, one per noise level."""
+    rows = []
+    for scale in sorted({r.scale for r in runs}):
+        rs = [r for r in runs if r.scale == scale]
+        applied = [r for r in rs if r.outcome == "applied"]
+        gaps = [r.gap for r in applied]
+        reasons = sorted({r.outcome.split(":", 2)[0] + ": " + r.outcome.split(":", 2)[-1]
+                          .strip()[:40] for r in rs if r.outcome != "applied"})
+        rows.append(
+            f"| {'ideal' if scale == 0 else f'typical x {scale:g}'} | {len(applied)}/{len(rs)}"
+            f" | {_fmt(gaps, np.median)} | {_fmt(gaps, np.max)} | "
+            f"{max(r.airspeed_excursion_m_s for r in rs):.3f} | "
+            f"{max(r.dihedral_excursion_deg for r in rs):.3f} | {'; '.join(reasons)[:160]} |")
+    return rows
+
+
+def _fmt(values, f) -> str:
+    return f"{float(f(values)):.1e}" if values else "-"
