@@ -12,6 +12,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
+from hfa_bus.stopping import die_with_parent
+
 PLANT_STOP_S = 1.5
 """How long the emulator waits for its plant after SIGTERM before killing it."""
 CONNECT_HELP = """\
@@ -22,18 +24,6 @@ HFA SITL is running (vehicle {vehicle}, algorithm {algorithm}). Connect with:
   MAVSDK    : System(); connect(system_address="udpin://0.0.0.0:14540")
   QGC       : listens on UDP 14550 by default (the autopilot sends there); or TCP 127.0.0.1:{tcp}
 Ctrl-C to stop."""
-
-
-def _die_with_parent() -> None:
-    """In the plant child: SIGTERM when this process dies, even by SIGKILL (Linux
-    PR_SET_PDEATHSIG). Without it a killed emulator left its plant running (seen once)."""
-    import ctypes
-    import signal
-
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # 1 = PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
 
 
 def run_sitl(args, serve, install_stop_signals) -> int:
@@ -50,7 +40,7 @@ def run_sitl(args, serve, install_stop_signals) -> int:
     plant_cmd = [sys.executable, "-m", "plant_sim", "run", "--vehicle", args.vehicle,
                  "--sync", "realtime", "--measurement", measurement, "--speed", str(args.speed),
                  "--listen", endpoint]
-    plant = subprocess.Popen(plant_cmd, preexec_fn=_die_with_parent
+    plant = subprocess.Popen(plant_cmd, preexec_fn=die_with_parent
                              if sys.platform.startswith("linux") else None)
     # On a stop signal the plant is told at once, so the two stop side by side (the
     # emulator must be gone within 2 s, and each takes a few tenths under load).

@@ -13,25 +13,37 @@ MB of arrays: a memory copy) and unpickles the result.
 in the OS, the interpreter lock released) and completes the futures. If the worker dies,
 pending futures fail with a reason and the next ``submit`` starts a new worker; the
 caller's own fallback decides what then (the service rejects that run and keeps the gain).
+
+The worker is a plain child (``python -m autopilot.solver_process FD STATE_DIR``, one
+socket pair for both directions), not a ``multiprocessing`` process: the spawn context
+also leaves a resource-tracker process behind the service, which outlived it after a
+clean stop (the 200-round stop test saw it). The worker dies with its parent (Linux
+parent-death signal), ignores SIGINT (Ctrl-C reaches the whole process group; the parent
+decides when it ends) and ends on EOF.
 """
 
 from __future__ import annotations
 
 import logging
-import multiprocessing as mp
 import os
 import queue
+import signal
+import socket
+import subprocess
+import sys
 import threading
 import time
 from concurrent.futures import Future
+from multiprocessing.connection import Connection
 from pathlib import Path
+
+from hfa_bus.stopping import die_with_parent
 
 log = logging.getLogger("autopilot.solver_process")
 
 
 def _worker(conn, state_dir: str) -> None:
     """The worker's loop: ``(job_id, kind, args)`` in, ``(job_id, ok, value)`` out."""
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from autopilot.learning.confidence import solve_with_confidence
     from autopilot.service import jsonable
     from autopilot.state_store import StateStore
@@ -73,7 +85,6 @@ class SolverProcess:
 
     def __init__(self, state_dir: str | Path) -> None:
         self.state_dir = str(state_dir)
-        self._ctx = mp.get_context("spawn")  # no fork of a process with zenoh threads
         self._lock = threading.Lock()
         self._proc = None
         self._conn = None
@@ -100,17 +111,24 @@ class SolverProcess:
     def _ensure(self) -> None:
         if self._closed:
             raise RuntimeError("solver process closed")
-        if self._proc is not None and self._proc.is_alive():
+        if self._proc is not None and self._proc.poll() is None:
             return
         if self._proc is not None:
             self.restarts += 1
             log.warning("solver process %s ended (exit %s): starting a new one",
-                        self._proc.pid, self._proc.exitcode)
-        parent, child = self._ctx.Pipe()
-        proc = self._ctx.Process(target=_worker, args=(child, self.state_dir),
-                                 name="irl-solver", daemon=True)
-        proc.start()
-        child.close()
+                        self._proc.pid, self._proc.returncode)
+        ours, theirs = socket.socketpair()
+        try:
+            # A fresh interpreter (no fork of a process with zenoh threads); BLAS on one
+            # thread so that a solve leaves the other core to the control path.
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "autopilot.solver_process", str(theirs.fileno()),
+                 self.state_dir], pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL,
+                env=dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1"),
+                preexec_fn=die_with_parent)
+        finally:
+            theirs.close()
+        parent = Connection(ours.detach())
         self._proc, self._conn = proc, parent
         self._reader = threading.Thread(target=self._read, args=(parent, proc),
                                         name="irl-solver-reader", daemon=True)
@@ -120,6 +138,9 @@ class SolverProcess:
         """Queue a job (``solve`` or ``save``); returns at once."""
         fut: Future = Future()
         with self._lock:
+            if self._closed:
+                fut.set_exception(RuntimeError("solver process closed"))
+                return fut
             job_id = self._next
             self._next += 1
             self._pending[job_id] = fut
@@ -176,11 +197,24 @@ class SolverProcess:
             conn.send(None)
         except (OSError, ValueError):
             pass
-        proc.join(timeout_s)
-        if proc.is_alive():
+        try:
+            proc.wait(timeout_s)
+        except subprocess.TimeoutExpired:
             proc.kill()
-            proc.join(timeout_s)
+            proc.wait(timeout_s)
         try:
             conn.close()
         except OSError:
             pass
+
+
+def main(argv: list[str]) -> int:
+    """The worker process: ``FD STATE_DIR``."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    fd, state_dir = int(argv[0]), argv[1]
+    _worker(Connection(fd), state_dir)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

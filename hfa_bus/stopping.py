@@ -38,6 +38,18 @@ SERVICE_EXIT_AFTER_S = 5.0
 _log = logging.getLogger("hfa_bus.stopping")
 
 
+def die_with_parent() -> None:
+    """In a child, before exec (``preexec_fn``): SIGTERM when the parent dies, even by
+    SIGKILL (Linux PR_SET_PDEATHSIG). Without it a killed emulator left its plant running
+    (seen once). Elsewhere than Linux: nothing."""
+    import ctypes
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
 class StopSignals:
     """SIGINT/SIGTERM become calls of the registered stop callbacks, on a watcher thread.
 

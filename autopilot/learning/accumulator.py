@@ -67,9 +67,9 @@ class IrlData:
         return IrlData(c(self.delta_zz), c(self.I_zz_distinct), c(self.I_zv), self.n_z,
                        self.m, self.interval_s, self.n_dropped)
 
-    def rows(self, start: int = 0, stop: int | None = None) -> IrlData:
-        """A copy holding rows ``start:stop`` only."""
-        s = slice(start, stop)
+    def rows(self, start: int = 0, stop: int | None = None, step: int = 1) -> IrlData:
+        """A copy holding rows ``start:stop:step`` only."""
+        s = slice(start, stop, step)
         return IrlData(self.delta_zz[s], self.I_zz_distinct[s], self.I_zv[s],
                        self.n_z, self.m, self.interval_s, self.n_dropped)
 

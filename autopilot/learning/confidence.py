@@ -5,8 +5,12 @@ With sensor noise, with data dominated by a transient, or with the plant's nonli
 a large excitation, eq. (26) is solved for a gain the data do not pin down, and the usual
 checks (rank, P positive semidefinite, convergence, monotone improvement) can all pass.
 
-The check here asks the data twice: the window's first half and its second half are
-solved on their own, from the same behaviour gain. If the two gains differ by more than
+The check here asks the data twice: the window's even intervals and its odd intervals are
+solved on their own, from the same behaviour gain. The two halves see the same excitation
+and the same transient but independent noise, so their disagreement measures how much the
+noise moves the answer. (A first-half/second-half split was tried first: from K0 the first
+half is the slow transient of K0's loop and alone cannot show K0 stabilizing, although the
+whole window learns the gain to 1e-8.) If the two gains differ by more than
 ``max_disagreement`` relative to the gain learned from the whole window, the whole-window
 gain is not applied. Noise-free runs on the VFA agree to 1e-5..1e-3 (measured:
 ``tests/unit/learning``); noise large against the excitation makes the halves disagree
@@ -28,8 +32,8 @@ DEFAULT_MAX_DISAGREEMENT = 0.05
 
 
 def halves(data: IrlData) -> tuple[IrlData, IrlData]:
-    n = data.n_intervals // 2
-    return data.rows(0, n), data.rows(n, None)
+    """The even and the odd intervals of the window."""
+    return data.rows(0, None, 2), data.rows(1, None, 2)
 
 
 def solve_with_confidence(data: IrlData, Q, R, K0, *,

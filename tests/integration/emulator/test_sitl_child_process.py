@@ -1,5 +1,6 @@
-"""``python -m autopilot sitl`` killed outright (SIGKILL, no cleanup) takes its plant child
-with it (Linux parent-death signal): a leaked plant was seen once after a failed test."""
+"""``python -m autopilot sitl`` killed outright (SIGKILL, no cleanup) takes its children with
+it, the plant and the learning's solver process (Linux parent-death signal): a leaked plant
+was seen once after a failed test."""
 
 from __future__ import annotations
 
@@ -20,6 +21,11 @@ def _children(pid: int) -> list[int]:
         return [int(c) for c in f.read().split()]
 
 
+def _cmdline(pid: int) -> str:
+    with open(f"/proc/{pid}/cmdline", "rb") as f:
+        return f.read().replace(b"\0", b" ").decode()
+
+
 def _alive(pid: int) -> bool:
     try:
         with open(f"/proc/{pid}/stat") as f:
@@ -34,15 +40,18 @@ def test_killing_the_emulator_stops_its_plant(tmp_path):
                             str(tmp_path / "state")], tmp_path)
     try:
         wait_for(lambda: "tcp   listening" in sitl.log(), 60, "the emulator's MAVLink links")
-        plants = _children(sitl.pid)
-        assert len(plants) == 1
+        kids = {pid: _cmdline(pid) for pid in _children(sitl.pid)}
+        roles = sorted("plant" if "plant_sim" in c else "solver" if "solver_process" in c
+                       else c for c in kids.values())
+        assert roles == ["plant", "solver"], kids  # nothing else (no resource tracker)
         sitl.kill9()
         deadline = time.monotonic() + 10.0
-        while _alive(plants[0]) and time.monotonic() < deadline:
+        while any(_alive(p) for p in kids) and time.monotonic() < deadline:
             time.sleep(0.05)
-        alive = _alive(plants[0])
-        if alive:  # do not leak it from the test either
-            os.kill(plants[0], 9)
-        assert not alive, "the plant outlived the emulator"
+        alive = [kids[p] for p in kids if _alive(p)]
+        for p in kids:  # do not leak one from the test either
+            if _alive(p):
+                os.kill(p, 9)
+        assert not alive, f"outlived the emulator: {alive}"
     finally:
         sitl.stop()

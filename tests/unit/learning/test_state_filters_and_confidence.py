@@ -73,14 +73,12 @@ def test_a_gain_whose_halves_agree_is_kept_and_one_whose_halves_disagree_is_not(
     assert good.accepted, good.reason
     first, second = halves(data)
     assert first.n_intervals + second.n_intervals == data.n_intervals
-    # Corrupt the second half's regressors (as large noise would): the halves now disagree.
+    # Corrupt the odd intervals' regressors (as large noise would): the halves now disagree.
     rng = np.random.default_rng(2)
-    noisy = dataclasses.replace(second, I_zz_distinct=second.I_zz_distinct * (
-        1.0 + 0.5 * rng.standard_normal(second.I_zz_distinct.shape)))
-    mixed = dataclasses.replace(
-        data, delta_zz=np.vstack([first.delta_zz, noisy.delta_zz]),
-        I_zz_distinct=np.vstack([first.I_zz_distinct, noisy.I_zz_distinct]),
-        I_zv=np.vstack([first.I_zv, noisy.I_zv]))
+    corrupted = data.I_zz_distinct.copy()
+    corrupted[1::2] *= 1.0 + 0.5 * rng.standard_normal(corrupted[1::2].shape)
+    mixed = dataclasses.replace(data, I_zz_distinct=corrupted)
+    np.testing.assert_array_equal(halves(mixed)[0].I_zz_distinct, first.I_zz_distinct)
     whole = solve_policy_iteration(mixed, Q, R, K0)
     checked = solve_with_confidence(mixed, Q, R, K0)
     assert not checked.accepted and checked.reason_code in (NOT_SUPPORTED, whole.reason_code)
