@@ -52,8 +52,10 @@ log = logging.getLogger("autopilot.service")
 GAIN_RECORD = "learned_gain"
 EPISODE_RECORD = "last_episode"
 STATUS_PERIOD_S = 0.5
-HOUSEKEEPING_PERIOD_S = 0.01
-"""Period of the loop thread's timers (watchdog, solver hand-off, events, status)."""
+HOUSEKEEPING_PERIOD_S = 0.04
+"""Period of the loop thread's timers (watchdog, solver hand-off, events, status). At
+0.01 s its 100 wake-ups a second were a tenth of an idle vehicle's CPU (issue 13); 40 ms
+is well inside the 0.5 s data watchdog and a solve's own duration."""
 TRIM_ETA_RANGE_RAD = (0.0, math.radians(40.0))
 """Trim dihedrals a simulated plant can move to (its trims exist from 0 to 40 deg)."""
 BURST_WAIT_S = 0.005
@@ -338,6 +340,10 @@ class AutopilotService:
                              delivery=Delivery.LOCKSTEP)
 
     def _service_learning(self) -> None:
+        if self._pending_result is not None:
+            # A result waits for its records to be saved (``_service_saves``); the core
+            # still shows the episode SOLVING until then, and must not be solved twice.
+            return
         if self._future is None:
             with self.lock:
                 job = self.core.pending_solve()
