@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: venv run test test-containers test-unit lint bench report clean
+.PHONY: venv run test test-long test-containers test-unit lint bench soak report clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -21,8 +21,13 @@ run: $(STAMP)
 # on a machine's first run, a base image build (about a minute).
 test: $(STAMP)
 	bash scripts/install-test-deps.sh
-	$(PY) -m pytest -q --ignore=tests/containers
+	$(PY) -m pytest -q --durations=15 -m "not long" --ignore=tests/containers
 	$(MAKE) --no-print-directory test-containers
+
+# The learning campaigns of issue 11 (50 runs, 20 Algorithm 2 runs, the envelope 0-20 deg
+# through the services; about 10 minutes). CI runs them after `make test`.
+test-long: $(STAMP)
+	$(PY) -m pytest -q --durations=5 -m long --ignore=tests/containers
 
 # docker-compose.yml in real containers: podman offline (README "How CI runs it").
 test-containers: $(STAMP)
@@ -38,6 +43,10 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m bench
+
+# One simulated hour in lockstep (issue 12): memory, steps, state size. Not in `make test`.
+soak: $(STAMP)
+	$(PY) -m bench.soak
 
 report: $(STAMP)
 	$(PY) -m bench.report

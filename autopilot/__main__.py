@@ -3,6 +3,9 @@
     python -m autopilot run [--vehicle vfa1] [--state-dir DIR] [--connect EP] [--listen EP]
                             [--instance N] [--mavlink-host H] [--no-mavlink] [--algorithm 1|2]
     python -m autopilot sitl [--algorithm 1|2] [...]   # plant + autopilot + MAVLink: the emulator
+    python -m autopilot fleet --vehicles N [--first-instance N] [--router-port P]
+                              [--router-connect EP] [--role all|plants|autopilots]
+                              # N vehicles, one router (also: make run ARGS="--vehicles N")
 
 Options default from ``HFA_*`` environment variables (for docker-compose). Bad input
 prints one line and exits 2.
@@ -64,6 +67,10 @@ def build_parser() -> argparse.ArgumentParser:
     sitl.add_argument("--measurement", choices=("full", "output"), default=None,
                       help="plant sensors (default: full for algorithm 1, output for 2)")
     sitl.add_argument("--speed", type=float, default=1.0, help="plant sim-time speed factor")
+    sitl.add_argument("--vehicles", type=int, default=1,
+                      help="more than 1: that many vehicles, as `fleet --vehicles N` "
+                           "(first instance --instance, router port --zenoh-port)")
+    _add_fleet(sub, env)
     return parser
 
 
@@ -131,12 +138,38 @@ def _run(args) -> int:
     return _serve(args, zconf)
 
 
+def _add_fleet(sub, env) -> None:
+    f = sub.add_parser("fleet", help="N vehicles (plant + autopilot each) on one zenoh router")
+    f.add_argument("--vehicles", type=int, default=int(env("HFA_VEHICLES", "2")))
+    f.add_argument("--first-instance", type=int, default=0,
+                   help="MAVLink instance of the first vehicle (the others follow, apart)")
+    f.add_argument("--router-port", type=int, default=7447)
+    f.add_argument("--router-host", default="127.0.0.1",
+                   help="address this host's router listens on (0.0.0.0: reachable from "
+                        "other hosts' routers)")
+    f.add_argument("--router-connect", action="append", default=[], metavar="ENDPOINT",
+                   help="another host's zenoh router to mesh with (repeatable)")
+    f.add_argument("--role", choices=("all", "plants", "autopilots"), default="all",
+                   help="this host runs the plants, the autopilots, or both")
+    f.add_argument("--algorithm", type=int, choices=(1, 2), default=None)
+    f.add_argument("--state-dir", default=env("HFA_STATE_DIR", "state"))
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO,
                         format="%(asctime)s autopilot %(levelname)s %(message)s")
     if args.command == "run":
         return _run(args)
+    if args.command == "sitl" and args.vehicles != 1:  # make run ARGS="--vehicles 10"
+        args = argparse.Namespace(
+            command="fleet", vehicles=args.vehicles, first_instance=args.instance,
+            router_port=args.zenoh_port, router_host="127.0.0.1", router_connect=[], role="all",
+            algorithm=args.algorithm, state_dir=args.state_dir)
+    if args.command == "fleet":
+        from autopilot.fleet import run_fleet
+
+        return run_fleet(args, install_stop_signals)
     from autopilot.sitl import run_sitl
 
     return run_sitl(args, _serve, install_stop_signals)

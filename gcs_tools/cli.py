@@ -48,10 +48,22 @@ def positive_float(text: str) -> float:
     return value
 
 
+def sitl_tcp_url(instance: int) -> str:
+    """The TCP link of SITL instance N: port 5760 + 10 N (ArduPilot's ``sim_vehicle.py -I N``
+    rule, which HFA SITL follows; its vehicle is system id N + 1)."""
+    return f"tcp:127.0.0.1:{5760 + 10 * instance}"
+
+
 def add_link_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--connect", default=DEFAULT_CONNECT, metavar="URL",
+    p.add_argument("--connect", default=None, metavar="URL",
                    help="MAVLink connection: udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT "
-                        f"(default {DEFAULT_CONNECT})")
+                        f"(default {DEFAULT_CONNECT}, or the --instance's TCP link)")
+    p.add_argument("--instance", type=int, default=None, metavar="N",
+                   help="a fleet's vehicle: SITL instance N (tcp:127.0.0.1:5760+10N, "
+                        "system id N+1; `python -m autopilot fleet` prints each one's N)")
+    p.add_argument("--target-system", type=int, default=None, metavar="ID",
+                   help="talk only to the vehicle with this system id (a link several "
+                        "vehicles share; default: the --instance's, else the first heard)")
     p.add_argument("--heartbeat-timeout", type=positive_float,
                    default=DEFAULT_HEARTBEAT_TIMEOUT_S, metavar="S",
                    help="seconds to wait for the vehicle's heartbeat (default %(default)s)")
@@ -68,6 +80,17 @@ def parse(p: argparse.ArgumentParser, argv: list[str] | None) -> argparse.Namesp
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
     if hasattr(args, "source_system") and not 1 <= args.source_system <= 255:
         raise UsageError("--source-system must be 1..255")
+    if hasattr(args, "connect"):
+        instance = getattr(args, "instance", None)
+        if instance is not None and not 0 <= instance <= 253:
+            raise UsageError("--instance must be 0..253 (system id 1..254)")
+        if getattr(args, "target_system", None) is not None and not (
+                1 <= args.target_system <= 255):
+            raise UsageError("--target-system must be 1..255")
+        if args.connect is None:
+            args.connect = DEFAULT_CONNECT if instance is None else sitl_tcp_url(instance)
+        if getattr(args, "target_system", None) is None and instance is not None:
+            args.target_system = instance + 1
     return args
 
 
@@ -94,9 +117,12 @@ def with_link(prog: str, args: argparse.Namespace, body, connect=None) -> int:
         key = signing.load_key(args.signing_key) if args.signing_key else None
     except signing.SigningKeyError as exc:
         return usage_error(prog, exc)
+    extra = {}  # only when asked: test fakes of ``connect`` need not know the option
+    if getattr(args, "target_system", None) is not None:
+        extra["target_system"] = args.target_system
     try:
         lk = connect(args.connect, args.heartbeat_timeout, args.source_system,
-                     signing_key=key)
+                     signing_key=key, **extra)
     except link_mod.LinkError as exc:
         return fail(prog, str(exc))
     try:

@@ -119,8 +119,11 @@ def _unsigned_heartbeat_only(_mav, msg_id: int) -> bool:
 def connect(url: str, heartbeat_timeout_s: float = 5.0, source_system: int = 255,
             source_component: int = GCS_COMPONENT,
             clock: Callable[[], float] = time.monotonic, *,
-            signing_key: bytes | None = None) -> Link:
+            signing_key: bytes | None = None, target_system: int | None = None) -> Link:
     """Open ``url`` and wait for a vehicle heartbeat; LinkError / NoVehicleError otherwise.
+
+    With ``target_system`` only that system's heartbeat counts (a link several vehicles
+    share, e.g. a fleet's common GCS port).
 
     With ``signing_key`` (32 bytes) every message sent is MAVLink 2 signed (pymavlink's
     ``setup_signing``) and only a heartbeat signed with that key counts.
@@ -147,6 +150,7 @@ def connect(url: str, heartbeat_timeout_s: float = 5.0, source_system: int = 255
     deadline = clock() + heartbeat_timeout_s
     last_sent = -1e9
     unverified = 0
+    others: set[int] = set()
     try:
         while clock() < deadline:
             if clock() - last_sent >= GCS_HEARTBEAT_PERIOD_S:
@@ -155,6 +159,9 @@ def connect(url: str, heartbeat_timeout_s: float = 5.0, source_system: int = 255
             msg = conn.recv_match(type="HEARTBEAT", blocking=True,
                                   timeout=max(0.01, min(0.25, deadline - clock())))
             if msg is not None and is_vehicle_heartbeat(msg):
+                if target_system is not None and msg.get_srcSystem() != target_system:
+                    others.add(msg.get_srcSystem())
+                    continue
                 if signed and not msg.get_signed():
                     unverified += 1
                     continue
@@ -169,4 +176,8 @@ def connect(url: str, heartbeat_timeout_s: float = 5.0, source_system: int = 255
         raise NoVehicleError(
             f"{unverified} vehicle heartbeats on {url} in {heartbeat_timeout_s:g} s, none "
             f"signed with this key: is the vehicle set up with the same signing key?")
+    if others:
+        raise NoVehicleError(
+            f"no heartbeat from system {target_system} on {url} within "
+            f"{heartbeat_timeout_s:g} s (heard systems {sorted(others)})")
     raise NoVehicleError(f"no vehicle heartbeat on {url} within {heartbeat_timeout_s:g} s")

@@ -60,6 +60,14 @@ def interval_from_hz(rate_hz: float) -> float | None:
     return max(MIN_INTERVAL_S, 1.0 / rate_hz)
 
 
+COALESCE_S = 0.025
+"""A stream due within this much of now goes out with the ones due now.
+Deadlines still advance by whole intervals, so rates are exact; a message leaves at most
+25 ms early. Without it every stream on every link woke the MAVLink thread on its own:
+about 115 wake-ups a second for the default streams on three links (issue 13, CPU per
+vehicle), against the 10 of the fastest default stream."""
+
+
 class StreamSchedule:
     """The per-link schedule: interval and next deadline per stream, plus the heartbeat."""
 
@@ -114,7 +122,7 @@ class StreamSchedule:
         out = []
         for s in STREAMS:
             interval = self._interval[s.msg_id]
-            if interval is None or now_s < self._next[s.msg_id]:
+            if interval is None or now_s + COALESCE_S < self._next[s.msg_id]:
                 continue
             out.append(s)
             nxt = self._next[s.msg_id] + interval
@@ -122,13 +130,12 @@ class StreamSchedule:
         return out
 
     def heartbeat_due(self, now_s: float) -> bool:
-        if now_s < self.next_heartbeat_s:
+        if now_s < self.next_heartbeat_s:  # exactly on the second: peers time links by it
             return False
         nxt = self.next_heartbeat_s + HEARTBEAT_INTERVAL_S
         self.next_heartbeat_s = nxt if nxt > now_s - HEARTBEAT_INTERVAL_S else now_s + 1.0
         return True
 
     def next_due_s(self) -> float:
-        times = [self.next_heartbeat_s]
-        times += [self._next[m] for m, i in self._interval.items() if i is not None]
-        return min(times)
+        streams = [self._next[m] for m, i in self._interval.items() if i is not None]
+        return min([self.next_heartbeat_s, *(t - COALESCE_S for t in streams)])

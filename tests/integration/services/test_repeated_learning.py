@@ -46,6 +46,7 @@ def _print(run) -> None:
           f" {run.text if not run.applied else ''}", flush=True)
 
 
+@pytest.mark.long
 def test_fifty_runs_in_a_row_from_the_gain_in_use_stay_at_the_riccati_gain(tmp_path):
     with flying_system(tmp_path, tmp_path / "state", INSTANCE_REPEAT,
                        plant_args=LOCKSTEP) as (_svc, obs, gcs):
@@ -59,6 +60,7 @@ def test_fifty_runs_in_a_row_from_the_gain_in_use_stay_at_the_riccati_gain(tmp_p
     assert np.max(gaps) <= 1e-5 and np.median(gaps) <= 1e-6
 
 
+@pytest.mark.long
 def test_twenty_algorithm2_runs_in_a_row_stay_within_1e3(tmp_path):
     values = ParameterStore().values()
     values["IRL_ALGO"] = 2
@@ -74,6 +76,7 @@ def test_twenty_algorithm2_runs_in_a_row_stay_within_1e3(tmp_path):
     assert max(r.gap_after for r in runs) <= 1e-3
 
 
+@pytest.mark.long
 def test_the_envelope_0_to_20_deg_is_learned_in_flight_model_free(tmp_path):
     etas = list(range(0, 21))
     with flying_system(tmp_path, tmp_path / "state", INSTANCE_ENVELOPE,
