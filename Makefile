@@ -25,7 +25,8 @@ test: $(STAMP)
 	$(MAKE) --no-print-directory test-containers
 
 # The learning campaigns of issue 11 (50 runs, 20 Algorithm 2 runs, the envelope 0-20 deg
-# through the services; about 10 minutes). CI runs them after `make test`.
+# through the services) and the report's own run (about 13 minutes). CI runs them after
+# `make test`, which stays under 20 minutes.
 test-long: $(STAMP)
 	$(PY) -m pytest -q --durations=5 -m long --ignore=tests/containers
 

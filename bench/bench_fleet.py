@@ -4,9 +4,9 @@
 100 Hz), idle flight at trim; a zenoh client of the router in this process records every
 vehicle's ActuatorCommand arrival times. A vehicle is held in real time when its commands
 come at >= 99 Hz with no gap over 50 ms and its plant's watchdog never tripped. CPU per
-vehicle is the processes' own CPU time (/proc, user + system) over the window divided by
-N, the router's share included. ``make bench`` measures one vehicle and ten (30 s); the
-issue's figures are
+vehicle is the vehicle processes' own CPU time (/proc, user + system) over the window
+divided by N; the router's is reported beside it. ``make bench`` measures one vehicle and
+ten (30 s); the issue's figures are
 
     .venv/bin/python -m bench.bench_fleet --vehicles 10 --seconds 60 --learn
 """
@@ -49,6 +49,14 @@ def _descendants(pid: int) -> list[int]:
             out.append(c)
             todo.append(c)
     return out
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            return f.read().replace(b"\0", b" ").decode(errors="replace")
+    except OSError:
+        return ""
 
 
 def _cpu_s(pids: list[int]) -> float:
@@ -163,11 +171,14 @@ def measure(n: int, seconds: float, learn: bool = False) -> dict:
             time.sleep(2.0)  # past the start-up transients
             trips0 = {v.name: _trips(logs, v) for v in fleet}
             pids = _descendants(proc.pid)
-            c0, t0 = _cpu_s(pids), time.monotonic()
+            router = [p for p in pids if "hfa_bus router" in _cmdline(p)]
+            c0, r0, t0 = _cpu_s(pids), _cpu_s(router), time.monotonic()
             time.sleep(seconds)
-            c1, t1 = _cpu_s(pids), time.monotonic()
+            c1, r1, t1 = _cpu_s(pids), _cpu_s(router), time.monotonic()
             out = {"cores_per_vehicle": (c1 - c0) / (t1 - t0) / n,
+                   "router_cores": (r1 - r0) / (t1 - t0),
                    "idle": _findings(fleet, times, lock, logs, t0, t1, trips0)}
+            out["vehicle_cores"] = out["cores_per_vehicle"] - out["router_cores"] / n
             if learn:
                 trips0 = {v.name: _trips(logs, v) for v in fleet}
                 result, a, b = _learn(fleet[0])
@@ -190,10 +201,11 @@ def run() -> list[BenchRow]:
     held = sum(r["held"] for r in ten["idle"])
     worst = max(r["worst_gap_ms"] for r in ten["idle"])
     return [
-        BenchRow("CPU per idle vehicle (fleet of 10, router included)",
-                 ten["cores_per_vehicle"], "cores", "a fleet of 1",
-                 one["cores_per_vehicle"], ten["cores_per_vehicle"] / one["cores_per_vehicle"],
-                 goal="<= 0.12 cores", note="ratio = 10-fleet / 1-fleet per vehicle"),
+        BenchRow("CPU per idle vehicle, plant + autopilot (fleet of 10)",
+                 ten["vehicle_cores"], "cores", "a fleet of 1", one["vehicle_cores"],
+                 ten["vehicle_cores"] / one["vehicle_cores"], goal="<= 0.12 cores",
+                 note=f"ratio = 10-fleet / 1-fleet; the router adds {ten['router_cores']:.3f} "
+                      f"cores for the 10 ({ten['cores_per_vehicle']:.3f} per vehicle with it)"),
         BenchRow("vehicles held in real time (fleet of 10, 30 s)", float(held), "vehicles",
                  "a fleet of 1", float(sum(r["held"] for r in one["idle"])),
                  held / max(1, sum(r["held"] for r in one["idle"])), goal="10 of 10",
@@ -218,7 +230,9 @@ def main(argv=None) -> int:
         print(f"{sum(r['held'] for r in rows)}/{len(rows)} vehicles held in real time {what}")
 
     show(out["idle"], f"over {a.seconds:.0f} s idle")
-    print(f"{out['cores_per_vehicle']:.3f} cores per vehicle (router included)")
+    print(f"{out['vehicle_cores']:.3f} cores per vehicle (plant + autopilot + solver "
+          f"process); the router {out['router_cores']:.3f} cores for all "
+          f"({out['cores_per_vehicle']:.3f} per vehicle with its share)")
     if a.learn:
         show(out["during"], f"during the learning run on vfa1 ({out['learn_s']:.0f} s)")
         print(f"vfa1 learning: final ack {out['learn_result']} (0 = ACCEPTED), cost gap "

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 from hfa_bus.messages import (
@@ -53,7 +54,7 @@ def validate_vehicle(name: str) -> str:
 
 @dataclass(frozen=True)
 class Keys:
-    """All key expressions of one vehicle.
+    """All key expressions of one vehicle (each built once: they are on every publish).
 
     >>> Keys("vfa1").sensors
     'hfa/vfa1/@v1/sensors'
@@ -64,7 +65,7 @@ class Keys:
     def __post_init__(self) -> None:
         validate_vehicle(self.vehicle)
 
-    @property
+    @cached_property
     def prefix(self) -> str:
         """``hfa/<vehicle>/@v<major>``."""
         return f"{ROOT}/{self.vehicle}/{VERSION_CHUNK}"
@@ -73,35 +74,35 @@ class Keys:
         """The key a message class (or instance) is published on."""
         return f"{self.prefix}/{spec(message).key_suffix}"
 
-    @property
+    @cached_property
     def sensors(self) -> str:
         return self.topic(Sensors)
 
-    @property
+    @cached_property
     def sensor_burst(self) -> str:
         return self.topic(SensorBurst)
 
-    @property
+    @cached_property
     def actuator_cmd(self) -> str:
         return self.topic(ActuatorCommand)
 
-    @property
+    @cached_property
     def plant_status(self) -> str:
         return self.topic(PlantStatus)
 
-    @property
+    @cached_property
     def ground_truth(self) -> str:
         return self.topic(GroundTruth)
 
-    @property
+    @cached_property
     def sim_control(self) -> str:
         return self.topic(SimControl)
 
-    @property
+    @cached_property
     def sim_sensors(self) -> str:
         return self.topic(SimSensors)
 
-    @property
+    @cached_property
     def autopilot_status(self) -> str:
         return self.topic(AutopilotStatus)
 

@@ -151,9 +151,10 @@ class PlantService:
             log.warning("%s; reset to the trim at eta = %.2f deg", core.last_departure,
                         math.degrees(core.eta0_rad))
             force = True
-        core.commands_dropped = self._command_drops.total + core.rejected_nonfinite
         if force or now - self._last_status_wall >= STATUS_PERIOD_S or (
                 core.watchdog is not self._last_watchdog):
+            # Summed here, not every step: it walks the drop counters (issue 13, CPU).
+            core.commands_dropped = self._command_drops.total + core.rejected_nonfinite
             publish_message(self.bus, self.keys, core.status())
             self._last_status_wall = now
             self._last_watchdog = core.watchdog

@@ -9,7 +9,7 @@ import pytest
 
 from bench.report import run
 
-pytestmark = [pytest.mark.integration, pytest.mark.timeout(900)]
+pytestmark = [pytest.mark.integration, pytest.mark.long, pytest.mark.timeout(900)]
 
 
 def test_report_writes_its_figures_and_computed_numbers(tmp_path):
