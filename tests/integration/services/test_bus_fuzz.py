@@ -34,6 +34,8 @@ from .bus_fuzz import malformed
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(420)]
 INSTANCE = 182  # no port shared with any other test instance (N+1, N+10, N+11, N+29/30/40)
 N = 100_000
+MAX_RATE_HZ = 20_000.0
+"""The fuzzer's pace, all keys together (800,000 payloads: 40 s)."""
 KEYS = Keys("vfa1")
 SUMMARY = re.compile(r"bus payloads (\S+): (\d+) accepted, (\d+) rejected")
 
@@ -72,11 +74,20 @@ def test_malformed_payloads_on_every_key_are_counted_dropped_and_change_nothing(
         pubs = {cls: fuzz.session.declare_publisher(
             KEYS.topic(cls), congestion_control=zenoh.CongestionControl.BLOCK,
             reliability=zenoh.Reliability.RELIABLE, express=False) for cls in payloads}
+        # Paced at MAX_RATE_HZ in all: unpaced (45,000/s) the fuzzer, the consumer and the
+        # services' decoders took both cores, and once the autopilot's commands then came
+        # 0.21 s apart (a watchdog trip from starvation, not from anything applied).
         t0 = time.monotonic()
+        sent = 0
         for cls, ps in payloads.items():
             put = pubs[cls].put
             for p in ps:
                 put(p)
+                sent += 1
+                if sent % 1000 == 0:
+                    ahead = t0 + sent / MAX_RATE_HZ - time.monotonic()
+                    if ahead > 0:
+                        time.sleep(ahead)
         took = time.monotonic() - t0
         print(f"\n{N * len(payloads)} malformed payloads on {len(payloads)} keys in "
               f"{took:.1f} s ({N * len(payloads) / took:.0f}/s)")
