@@ -25,7 +25,7 @@ import numpy as np
 
 from autopilot.fleet import vehicles
 from bench.common import BenchRow
-from bench.system import Process, free_tcp_port, wait_for
+from bench.system import Process, free_tcp_port, learn_over_mavlink, wait_for
 from hfa_bus import Keys, ZenohBus, ZenohConfig
 
 FIRST_INSTANCE = 120
@@ -100,19 +100,8 @@ def _learn(v, timeout_s: float = 300.0) -> tuple[int | None, float, float]:
     m = mavutil.mavlink_connection(f"tcp:127.0.0.1:{v.tcp_port}", source_system=247)
     try:
         m.wait_heartbeat(timeout=30)
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            m.mav.command_long_send(v.system_id, 1, mavutil.mavlink.MAV_CMD_USER_1, 0,
-                                    1, 0, 0, 0, 0, 0, 0)
-            first = m.recv_match(type="COMMAND_ACK", blocking=True, timeout=5)
-            if first is None or first.result == mavutil.mavlink.MAV_RESULT_DENIED:
-                time.sleep(2.0)  # not steady yet
-                continue
-            t_start = time.monotonic()
-            while time.monotonic() < deadline:
-                ack = m.recv_match(type="COMMAND_ACK", blocking=True, timeout=1)
-                if ack is not None and ack.result != mavutil.mavlink.MAV_RESULT_IN_PROGRESS:
-                    return ack.result, t_start, time.monotonic()
+        return learn_over_mavlink(m, timeout_s)
+    except RuntimeError:  # no run finished in time
         return None, time.monotonic(), time.monotonic()
     finally:
         m.close()

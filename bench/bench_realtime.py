@@ -25,7 +25,7 @@ import numpy as np
 from pymavlink import mavutil
 
 from bench.common import BenchRow
-from bench.system import Services, wait_for
+from bench.system import Services, learn_over_mavlink, wait_for
 from hfa_bus import Keys, ZenohBus, ZenohConfig
 
 INSTANCE = 110  # MAVLink instance (ports apart from the tests' and the report's)
@@ -56,25 +56,6 @@ class CommandClock:
         self.bus.close()
 
 
-def _learn(m, timeout_s: float) -> tuple[int, float, float]:
-    """One learning run over MAVLink (asked again while "not steady"): (result, start,
-    end) in wall time of the run itself."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        m.mav.command_long_send(m.target_system, m.target_component,
-                                mavutil.mavlink.MAV_CMD_USER_1, 0, 1, 0, 0, 0, 0, 0, 0)
-        first = m.recv_match(type="COMMAND_ACK", blocking=True, timeout=5)
-        if first is None or first.result == mavutil.mavlink.MAV_RESULT_DENIED:
-            time.sleep(2.0)  # not steady yet
-            continue
-        start = time.monotonic()
-        while time.monotonic() < deadline:
-            ack = m.recv_match(type="COMMAND_ACK", blocking=True, timeout=1)
-            if ack is not None and ack.result != mavutil.mavlink.MAV_RESULT_IN_PROGRESS:
-                return ack.result, start, time.monotonic()
-    raise RuntimeError(f"no learning run finished in {timeout_s} s")
-
-
 def measure(runs: int = 2, algorithm: int = 1, idle_s: float = IDLE_S, verbose=False):
     """``(idle gaps ms, learning gaps ms, applied runs, watchdog trips)``."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -97,7 +78,7 @@ def measure(runs: int = 2, algorithm: int = 1, idle_s: float = IDLE_S, verbose=F
             idle = clock.between(t0, time.monotonic())
             learning, applied = [], 0
             for k in range(runs):
-                result, start, end = _learn(m, timeout_s=600)
+                result, start, end = learn_over_mavlink(m, timeout_s=600)
                 applied += result == mavutil.mavlink.MAV_RESULT_ACCEPTED
                 gaps = clock.between(start, end + 1.0)  # and the hand-off after it
                 learning.append(gaps)

@@ -262,3 +262,31 @@ def flying_system(log_dir: Path, state_dir: Path, instance: int, *,
             if c is not None:
                 c.close()
         svc.stop()
+
+
+def learn_over_mavlink(m, timeout_s: float) -> tuple[int, float, float]:
+    """One learning run over MAVLink (asked again while "not steady"): (result, start,
+    end) in wall time of the run itself."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        m.mav.command_long_send(m.target_system, m.target_component,
+                                mavutil.mavlink.MAV_CMD_USER_1, 0, 1, 0, 0, 0, 0, 0, 0)
+        first = m.recv_match(type="COMMAND_ACK", blocking=True, timeout=5)
+        if first is None or first.result == mavutil.mavlink.MAV_RESULT_DENIED:
+            time.sleep(2.0)  # not steady yet
+            continue
+        start = time.monotonic()
+        while time.monotonic() < deadline:
+            ack = m.recv_match(type="COMMAND_ACK", blocking=True, timeout=1)
+            if ack is not None and ack.result != mavutil.mavlink.MAV_RESULT_IN_PROGRESS:
+                return ack.result, start, time.monotonic()
+    raise RuntimeError(f"no learning run finished in {timeout_s} s")
+
+
+def process_alive(pid: int) -> bool:
+    """``pid`` exists and is not a zombie (``/proc``)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except (FileNotFoundError, IndexError):
+        return False

@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from bench.system import Process, free_tcp_port, wait_for
+from bench.system import Process, free_tcp_port, process_alive, wait_for
 
 pytestmark = pytest.mark.integration
 INSTANCE = 130  # no port shared with any other test instance (N+1, N+10, N+-40 rules)
@@ -26,12 +26,6 @@ def _cmdline(pid: int) -> str:
         return f.read().replace(b"\0", b" ").decode()
 
 
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().split()[2] != "Z"
-    except FileNotFoundError:
-        return False
 
 
 def test_killing_the_emulator_stops_its_plant(tmp_path):
@@ -46,11 +40,11 @@ def test_killing_the_emulator_stops_its_plant(tmp_path):
         assert roles == ["plant", "solver"], kids  # nothing else (no resource tracker)
         sitl.kill9()
         deadline = time.monotonic() + 10.0
-        while any(_alive(p) for p in kids) and time.monotonic() < deadline:
+        while any(process_alive(p) for p in kids) and time.monotonic() < deadline:
             time.sleep(0.05)
-        alive = [kids[p] for p in kids if _alive(p)]
+        alive = [kids[p] for p in kids if process_alive(p)]
         for p in kids:  # do not leak one from the test either
-            if _alive(p):
+            if process_alive(p):
                 os.kill(p, 9)
         assert not alive, f"outlived the emulator: {alive}"
     finally:

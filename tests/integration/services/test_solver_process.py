@@ -16,18 +16,13 @@ from autopilot.learning.confidence import solve_with_confidence
 from autopilot.learning.presets import ALGORITHM1, default_weights
 from autopilot.solver_process import SolverProcess
 from autopilot.state_store import StateStore
+from bench.system import process_alive
 from tests.unit.learning.episodes import algorithm1_data
 from tests.unit.learning.vfa import system
 
 pytestmark = pytest.mark.integration
 
 
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except (FileNotFoundError, IndexError):
-        return False
 
 
 def test_solves_saves_restarts_after_a_crash_and_closes(tmp_path):
@@ -51,7 +46,7 @@ def test_solves_saves_restarts_after_a_crash_and_closes(tmp_path):
 
         os.kill(pid, signal.SIGKILL)  # the worker dies: the next job gets a new one
         deadline = time.monotonic() + 10
-        while _alive(pid) and time.monotonic() < deadline:
+        while process_alive(pid) and time.monotonic() < deadline:
             time.sleep(0.02)
         new_pid = None
         for _ in range(50):
@@ -64,6 +59,6 @@ def test_solves_saves_restarts_after_a_crash_and_closes(tmp_path):
     finally:
         last = solver.pid
         solver.close()
-    assert last is not None and not _alive(last)
+    assert last is not None and not process_alive(last)
     with pytest.raises(RuntimeError):
         solver.submit("ping").result(5)

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pytest
 
-from bench.system import REPO
+from bench.system import REPO, process_alive
 
 from .entry_points import entry_point, write_replay_recording
 
@@ -70,12 +70,6 @@ def _descendants(pid: int) -> list[int]:
     return out
 
 
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except (FileNotFoundError, IndexError):
-        return False
 
 
 def _one_round(name: str, tmp: Path, recording: Path, rng: random.Random, k: int) -> Round:
@@ -108,7 +102,7 @@ def _one_round(name: str, tmp: Path, recording: Path, rng: random.Random, k: int
         except subprocess.TimeoutExpired:
             pass
         stop_s = time.monotonic() - t_sig
-        left = [c for c in kids if _alive(c)]
+        left = [c for c in kids if process_alive(c)]
         text = log_path.read_text()
         clean = proc.returncode == ep.clean_rc and ep.done in text and "Traceback" not in text
         return Round(name, [s.name for s in sigs], start_s, stop_s, proc.returncode, clean,
