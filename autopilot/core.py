@@ -291,6 +291,20 @@ class AutopilotCore:
         self._steadiness.limits = limits
         return self._steadiness.verdict()
 
+    def wants_bursts(self) -> bool:
+        """Whether the steps need the plant's ``SensorBurst`` (the sub-samples of a step).
+
+        Algorithm 2's rate-driven filters and the state-variable filters are stepped through
+        every sub-sample all the time; Algorithm 1 on full state uses them only for a
+        learning run's integrals (idle flight needs the step's end only, which ``Sensors``
+        carries). The service subscribes accordingly, and the plant publishes bursts only
+        while somebody subscribes: half the per-step messages of an idle vehicle (issue 13).
+        """
+        return (self.filters is not None or self.s.svf_rad_s > 0 or self._missing_derivatives
+                or self.modes.mode is AutopilotMode.LEARNING)
+
+    _missing_derivatives: bool = False
+
     def _learn_response(self) -> None:
         """Keep the rms each monitored signal had during the episode just finished, per
         unit excitation rms (the next steadiness limits; model-free)."""
@@ -586,7 +600,8 @@ class AutopilotCore:
     # -- noisy sensors: state-variable filters (learning/state_filters.py) --------------
     def _use_svf(self, m: Measurement) -> bool:
         """Filter every channel when the sensors leave derivatives out (or when asked)."""
-        return self.s.algorithm == 1 and (self.s.svf_rad_s > 0 or bool(m.missing_derivatives))
+        self._missing_derivatives = bool(m.missing_derivatives)
+        return self.s.algorithm == 1 and (self.s.svf_rad_s > 0 or self._missing_derivatives)
 
     def _svf_samples(self, m: Measurement, burst: Burst | None):
         """``(Z, V)``: the filtered z and v at the start of the step just ended, its

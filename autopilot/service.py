@@ -60,6 +60,8 @@ TRIM_ETA_RANGE_RAD = (0.0, math.radians(40.0))
 """Trim dihedrals a simulated plant can move to (its trims exist from 0 to 40 deg)."""
 BURST_WAIT_S = 0.005
 """Longest wait for a step's ``SensorBurst`` after its ``Sensors`` (see ``_burst_for``)."""
+BURST_START_WAIT_S = 0.2
+"""Longest wait, on a learning request, for the first burst after subscribing to them."""
 
 
 def jsonable(obj):
@@ -133,7 +135,12 @@ class AutopilotService:
         self.burst_drops = DropCounter(self.keys.sensor_burst)
         self._burst_cv = threading.Condition()
         self._burst_latest = None
-        self._bursts = bus.subscribe(self.keys.sensor_burst, self._on_burst_sample)
+        self._bursts = None
+        """The ``SensorBurst`` subscription, held only while the core wants bursts
+        (``_sync_bursts``): the plant sends them only while somebody subscribes."""
+        self._bursts_lock = threading.Lock()
+        self._bursts_held_until = -math.inf
+        """A learning request subscribes before the core enters LEARNING: kept till then."""
         self._sensors = bus.subscribe(self.keys.sensors, self._on_sensor_sample)
         self._token = bus.declare_liveliness(self.keys.alive_autopilot)
         self._plant_alive = False
@@ -167,6 +174,7 @@ class AutopilotService:
         self.bursts_missed = 0
         """Steps whose burst did not come within ``BURST_WAIT_S``."""
         self.started_wall = clock()
+        self._sync_bursts()
 
     # -- liveliness ---------------------------------------------------------------------
     def _on_plant_liveliness(self, _key: str, alive: bool) -> None:
@@ -188,7 +196,29 @@ class AutopilotService:
         with self.lock:
             if not self._plant_alive and self.clock() - self._last_sensor_wall > 1.0:
                 return Outcome.denied("no plant: learning needs live sensors")
+        # The run's integrals take the sub-samples: subscribe to bursts first and give the
+        # plant a moment to see it (its next step; measured 0.6 ms through a router). A
+        # plant that sends none (a HIL device may not) is flown on the step ends, as before.
+        self._bursts_held_until = self.clock() + BURST_START_WAIT_S + 1.0
+        self._sync_bursts(True)
+        with self._burst_cv:
+            self._burst_cv.wait_for(lambda: self._burst_latest is not None, BURST_START_WAIT_S)
+        with self.lock:
             return self.core.start_learning()
+
+    def _sync_bursts(self, want: bool | None = None) -> None:
+        """Hold the ``SensorBurst`` subscription while the core wants bursts, else drop it."""
+        with self._bursts_lock:
+            if want is None:
+                want = self.core.wants_bursts() or self.clock() < self._bursts_held_until
+            if want and self._bursts is None:
+                self._bursts = self.bus.subscribe(self.keys.sensor_burst, self._on_burst_sample)
+            elif not want and self._bursts is not None:
+                handle, self._bursts = self._bursts, None
+                handle.close()
+                with self._burst_cv:  # a later subscription starts from nothing seen
+                    self._burst_latest = None
+                    self._bursts_seen = False
 
     def request_trim_move(self, eta_rad: float) -> Outcome:
         """Ask a simulated plant to move its trim dihedral in flight (``SimControl``
@@ -243,8 +273,8 @@ class AutopilotService:
             self._pool.shutdown(wait=False, cancel_futures=True)
         if self.solver is not None:
             self.solver.close()
-        for h in (self._sensors, self._bursts, self._token, self._watch,
-                  self._plant_status_sub):
+        self._sync_bursts(False)
+        for h in (self._sensors, self._token, self._watch, self._plant_status_sub):
             h.close()
         # What the bus brought in, for the post-mortem: malformed payloads are only counted
         # (and logged at most every 5 s) while running.
@@ -286,6 +316,7 @@ class AutopilotService:
                     if self.core.modes.mode is not was:
                         self._emit(f"no sensors for {self.data_timeout_s:.1f} s: failsafe")
             self._service_learning()
+            self._sync_bursts()
             if self.solver is not None:
                 self._service_saves()
             self._drain_events()
@@ -305,6 +336,8 @@ class AutopilotService:
         learning interval and leaves Algorithm 2's filters with a coarser update, so the
         loop waits briefly for it once the plant has been seen sending bursts.
         """
+        if self._bursts is None:  # not subscribed: none will come (and none is waited for)
+            return None
         with self._burst_cv:
             b = self._burst_latest
             if (b is None or b.header.step != step) and self._bursts_seen:
@@ -321,7 +354,7 @@ class AutopilotService:
 
     def _on_burst_sample(self, _key: str, payload: bytes) -> None:
         view = self.burst_drops.decode_floats(payload, SensorBurst)
-        if view is not None:
+        if view is not None and self._bursts is not None:  # not one in flight at unsubscribe
             with self._burst_cv:
                 self._burst_latest = view  # only the newest matters: one per step
                 self._burst_cv.notify_all()

@@ -127,8 +127,12 @@ class PlantService:
     def _publish_step(self) -> None:
         # The burst first: an autopilot answering Sensors at once then has its sub-samples.
         # Payloads are built from arrays (codec.encode_floats): this is the per-step path.
-        self.bus.publish(self.keys.sensor_burst, self.core.burst_payload(),
-                         delivery=self._delivery)
+        # Bursts only while somebody subscribes (2.6 us to ask, through a router too): an
+        # autopilot flying Algorithm 1 idle takes none, and the burst was half of a
+        # vehicle's per-step messages (issue 13: 15-20 % of its CPU and the router's).
+        if self.bus.has_subscribers(self.keys.sensor_burst):
+            self.bus.publish(self.keys.sensor_burst, self.core.burst_payload(),
+                             delivery=self._delivery)
         self.bus.publish(self.keys.sensors, self.core.sensors_payload(),
                          delivery=self._delivery)
 

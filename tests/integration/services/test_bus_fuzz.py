@@ -45,7 +45,10 @@ def _summaries(log: str) -> dict[str, tuple[int, int]]:
 
 
 def test_malformed_payloads_on_every_key_are_counted_dropped_and_change_nothing(tmp_path):
-    svc = Services(tmp_path, tmp_path / "state", INSTANCE, plant_args=("--sync", "realtime"))
+    # Algorithm 2: its filters take every SensorBurst, so the autopilot reads that key all
+    # the time (on Algorithm 1 it subscribes to bursts only while learning).
+    svc = Services(tmp_path, tmp_path / "state", INSTANCE, plant_args=("--sync", "realtime"),
+                   autopilot_args=("--algorithm", "2"))
     obs = fuzz = consumer = None
     counters = {s.cls: DropCounter(KEYS.topic(s.cls), log_interval_s=60.0) for s in all_specs()}
     try:
