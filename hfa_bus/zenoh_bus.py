@@ -10,6 +10,9 @@ Defaults chosen for a simulator on one machine (see ``zenoh-notes.md``):
   again within about half a second instead of up to 7 s;
 - publishers: ``Delivery.LOCKSTEP`` = reliable + blocking congestion control,
   ``Delivery.REALTIME`` = drop + express.
+- zenoh's receive runtime on one worker thread (``ZENOH_RUNTIME``, unless the environment
+  sets it): a plant or autopilot has one link, and the default two workers both woke for
+  every message (fleet of 10: 11 % less CPU per vehicle, and the router's, issue 13).
 
 A client-mode session opened before its router is up fails at once, and a
 peer given only ``connect`` endpoints connects in the background: use
@@ -32,6 +35,10 @@ from hfa_bus.messages import LIVELINESS_LEASE_MS
 from hfa_bus.transport import Bus, Delivery, Handle, LivelinessCallback, SampleCallback
 
 _log = logging.getLogger("hfa_bus")
+
+DEFAULT_RUNTIME = "(rx: (worker_threads: 1))"
+"""``ZENOH_RUNTIME`` unless the environment sets it (zenoh reads it when its runtime starts,
+at the process's first session)."""
 
 MODES = ("peer", "client", "router")
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
@@ -153,6 +160,7 @@ class ZenohBus(Bus):
     def open(cls, config: ZenohConfig, *, delivery: Delivery = Delivery.LOCKSTEP) -> ZenohBus:
         """Open a session now (raises :class:`BusOpenError` if zenoh refuses)."""
         try:
+            os.environ.setdefault("ZENOH_RUNTIME", DEFAULT_RUNTIME)
             session = zenoh.open(config.to_zenoh())
         except zenoh.ZError as exc:
             raise BusOpenError(f"zenoh open failed ({config.mode}, connect={list(config.connect)}"

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import logging
+import os
 import queue
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -85,3 +89,38 @@ def test_has_subscribers_reports_the_publishers_matching_status():
         while bus.has_subscribers(K.ground_truth) and time.monotonic() < deadline:
             time.sleep(0.01)
         assert not bus.has_subscribers(K.ground_truth)
+
+
+
+_RX_THREADS = """
+import os, time
+from bench.system import free_tcp_port
+from hfa_bus import ZenohBus, ZenohConfig
+
+def receive_workers():
+    tasks = os.listdir("/proc/self/task")
+    return sum(open(f"/proc/self/task/{t}/comm").read().startswith("rx-") for t in tasks)
+
+ep = f"tcp/127.0.0.1:{free_tcp_port()}"
+a = ZenohBus.open(ZenohConfig(listen=(ep,)))
+b = ZenohBus.open(ZenohConfig(connect=(ep,)))
+for _ in range(50):  # until the link is up: its receive workers start with it
+    if receive_workers():
+        break
+    time.sleep(0.1)
+time.sleep(0.3)
+print(receive_workers())
+b.close(); a.close()
+"""
+
+
+@pytest.mark.parametrize(("env", "expected"), [(None, 1), ("(rx: (worker_threads: 2))", 2)])
+def test_one_receive_worker_unless_zenoh_runtime_says_otherwise(env, expected):
+    """Issue 13: the default two receive workers both woke for every message; a session
+    has one here, and a ZENOH_RUNTIME given by the user still rules."""
+    child_env = {k: v for k, v in os.environ.items() if k != "ZENOH_RUNTIME"}
+    if env is not None:
+        child_env["ZENOH_RUNTIME"] = env
+    out = subprocess.run([sys.executable, "-c", _RX_THREADS], capture_output=True, text=True,
+                         timeout=60, env=child_env, cwd=Path(__file__).parents[3], check=True)
+    assert int(out.stdout.split()[-1]) == expected, out.stderr[-2000:]
