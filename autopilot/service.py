@@ -309,12 +309,7 @@ class AutopilotService:
             if self._stop.wait(HOUSEKEEPING_PERIOD_S):
                 break
             now = self.clock()
-            if now - self._last_sensor_wall > self.data_timeout_s:
-                with self.lock:
-                    was = self.core.modes.mode
-                    self.core.sensors_lost()
-                    if self.core.modes.mode is not was:
-                        self._emit(f"no sensors for {self.data_timeout_s:.1f} s: failsafe")
+            self._watch_data(now)
             self._service_learning()
             self._sync_bursts()
             if self.solver is not None:
@@ -326,6 +321,20 @@ class AutopilotService:
                 self._publish_status()
                 self._last_status_wall = now
                 self._last_mode = mode
+
+    def _watch_data(self, now: float) -> None:
+        """FAILSAFE after ``data_timeout_s`` without a usable sample."""
+        if now - self._last_sensor_wall <= self.data_timeout_s:
+            return
+        with self.lock:
+            # Read again under the lock: the first sample may have been stepped meanwhile
+            # (NO_PLANT -> HOLD); a failsafe then was a start-up race (seen in the bus fuzz test).
+            if now - self._last_sensor_wall <= self.data_timeout_s:
+                return
+            was = self.core.modes.mode
+            self.core.sensors_lost()
+            if self.core.modes.mode is not was:
+                self._emit(f"no sensors for {self.data_timeout_s:.1f} s: failsafe")
 
     def _burst_for(self, step: int):
         """The ``SensorBurst`` of ``step``, waiting up to ``BURST_WAIT_S`` for it.
@@ -365,8 +374,8 @@ class AutopilotService:
         with self.lock:
             u = self.core.step(m, burst)
             self.last_measurement = m
-        if u is not None and m.usable:
-            self._last_sensor_wall = now
+            if u is not None and m.usable:  # under the lock: the data watchdog reads both
+                self._last_sensor_wall = now
         self.last_step, self.last_time_ns = m.step, m.time_ns
         if u is not None:
             self.bus.publish(self.keys.actuator_cmd, command_payload(m.step, m.time_ns, u),
