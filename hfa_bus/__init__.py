@@ -20,17 +20,19 @@ Keys::
 Transport (bytes; services take a ``Bus`` argument)::
 
     Bus: publish(key, payload, delivery=None), subscribe(key, cb) -> Handle,
+         subscribe_polled(key, capacity) -> Polled (drain()),
          declare_liveliness(token) -> Handle, watch_liveliness(key, on_change) -> Handle, close()
     MemoryNetwork().bus()                       # in-memory, deterministic, for unit tests
     ZenohBus.open(ZenohConfig(...)) / open_with_retry(config, timeout_s)
 
 Typed helpers: ``publish_message(bus, keys, msg)``, ``subscribe_messages(bus, key, cls, cb)``,
-``MessageQueue(bus, key, cls).get(timeout=...)`` (the lockstep pattern).
+``MessageQueue(bus, key, cls).get(timeout=...)`` (the lockstep pattern),
+``PolledMessages(bus, key, cls).drain()`` (a real-time loop reading once per tick).
 
 Command line: ``python -m hfa_bus router | doc | c-header``.
 """
 
-from hfa_bus.channel import MessageQueue, publish_message, subscribe_messages
+from hfa_bus.channel import MessageQueue, PolledMessages, publish_message, subscribe_messages
 from hfa_bus.codec import (
     DecodeError,
     DecodeReason,
@@ -81,7 +83,8 @@ __all__ = [
     "ActuatorCommand", "AutopilotMode", "AutopilotStatus", "Bus", "BusOpenError",
     "DecodeError", "DecodeReason", "Delivery", "DropCounter", "EncodeError", "GroundTruth",
     "Handle", "InvalidVehicleName", "Keys", "LearningPhase", "MeasurementMode", "MemoryBus",
-    "MemoryNetwork", "MessageQueue", "PlantModel", "PlantStatus", "SensorValid", "Sensors",
+    "MemoryNetwork", "MessageQueue", "PlantModel", "PolledMessages", "PlantStatus",
+    "SensorValid", "Sensors",
     "SensorBurst", "SensorSetId", "SimAction", "SimControl", "SimSensors", "SyncMode",
     "WatchdogState", "ZenohBus",
     "ZenohConfig",

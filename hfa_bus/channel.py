@@ -17,7 +17,7 @@ from typing import Any, Generic, TypeVar
 
 from hfa_bus.codec import DropCounter, encode
 from hfa_bus.keys import Keys
-from hfa_bus.transport import Bus, Delivery, Handle
+from hfa_bus.transport import POLLED_CAPACITY, Bus, Delivery, Handle
 
 M = TypeVar("M")
 
@@ -92,3 +92,27 @@ class MessageQueue(Generic[M]):
 
     def __exit__(self, *_exc: object) -> None:
         self.close()
+
+
+class PolledMessages(Generic[M]):
+    """Decoded ``cls`` messages from ``key`` for a loop with its own tick (real time): read
+    with ``drain()`` once per tick, no thread woken per message (``Bus.subscribe_polled``).
+    """
+
+    def __init__(self, bus: Bus, key: str, cls: type[M], drops: DropCounter | None = None,
+                 capacity: int = POLLED_CAPACITY) -> None:
+        self.drops = drops if drops is not None else DropCounter(key)
+        self._cls = cls
+        self._polled = bus.subscribe_polled(key, capacity)
+
+    def drain(self) -> list[M]:
+        """Every message since the last call, oldest first (bad payloads counted, dropped)."""
+        out = []
+        for payload in self._polled.drain():
+            msg = self.drops.decode(payload, self._cls)
+            if msg is not None:
+                out.append(msg)
+        return out
+
+    def close(self) -> None:
+        self._polled.close()

@@ -22,6 +22,7 @@ Contract of every implementation
 from __future__ import annotations
 
 import abc
+import collections
 import enum
 import logging
 import threading
@@ -58,6 +59,40 @@ class Handle(abc.ABC):
         self.close()
 
 
+POLLED_CAPACITY = 8192
+"""Samples a polled subscription keeps between two reads; beyond, the oldest are lost (not
+counted: at the bus fuzz test's 20,000 payloads a second that is a 0.4 s stall)."""
+
+
+class Polled(Handle):
+    """A subscription read by polling: ``drain()`` returns the payloads that came since the
+    last call, oldest first, at most ``capacity`` of them (the oldest go first). No thread
+    is woken per sample, so a loop that has its own tick pays nothing between ticks."""
+
+    @abc.abstractmethod
+    def drain(self) -> list[bytes]:
+        """The payloads received since the last call, oldest first (never waits)."""
+
+
+class _QueuedPolled(Polled):
+    """``Polled`` over a callback subscription (for buses with no polled delivery)."""
+
+    def __init__(self, bus: Bus, key: str, capacity: int) -> None:
+        self._items: collections.deque[bytes] = collections.deque(maxlen=capacity)
+        self._handle = bus.subscribe(key, lambda _k, p: self._items.append(p))
+
+    def drain(self) -> list[bytes]:
+        out = []
+        while True:
+            try:
+                out.append(self._items.popleft())
+            except IndexError:
+                return out
+
+    def close(self) -> None:
+        self._handle.close()
+
+
 class Bus(abc.ABC):
     """Publish/subscribe of bytes on key expressions, plus liveliness.
 
@@ -89,6 +124,10 @@ class Bus(abc.ABC):
     @abc.abstractmethod
     def subscribe(self, key: str, callback: SampleCallback) -> Handle:
         """Call ``callback(key, payload)`` for every sample matching ``key``."""
+
+    def subscribe_polled(self, key: str, capacity: int = POLLED_CAPACITY) -> Polled:
+        """Samples on ``key`` kept for ``Polled.drain()`` (the newest ``capacity``)."""
+        return _QueuedPolled(self, key, capacity)
 
     @abc.abstractmethod
     def declare_liveliness(self, token: str) -> Handle:

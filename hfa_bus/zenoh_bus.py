@@ -32,7 +32,15 @@ from dataclasses import dataclass
 import zenoh
 
 from hfa_bus.messages import LIVELINESS_LEASE_MS
-from hfa_bus.transport import Bus, Delivery, Handle, LivelinessCallback, SampleCallback
+from hfa_bus.transport import (
+    POLLED_CAPACITY,
+    Bus,
+    Delivery,
+    Handle,
+    LivelinessCallback,
+    Polled,
+    SampleCallback,
+)
 
 _log = logging.getLogger("hfa_bus")
 
@@ -136,6 +144,23 @@ class _ZHandle(Handle):
         self._bus._forget(self)
 
 
+class _ZPolled(Polled):
+    def __init__(self, handle: Handle, sub: zenoh.Subscriber) -> None:
+        self._handle, self._sub = handle, sub
+
+    def drain(self) -> list[bytes]:
+        out = []
+        try:
+            while (sample := self._sub.try_recv()) is not None:
+                out.append(sample.payload.to_bytes())
+        except zenoh.ZError:  # undeclared (closed bus): nothing more will come
+            pass
+        return out
+
+    def close(self) -> None:
+        self._handle.close()
+
+
 class ZenohBus(Bus):
     """A :class:`Bus` over one zenoh session (it owns and closes the session).
 
@@ -209,6 +234,12 @@ class ZenohBus(Bus):
                 guarded(str(sample.key_expr), sample.payload.to_bytes())
 
         return self._keep(self.session.declare_subscriber(key, on_sample))
+
+    def subscribe_polled(self, key: str, capacity: int = POLLED_CAPACITY) -> Polled:
+        """Zenoh's ring channel, read with ``try_recv`` (0.2 us when empty): the plant's
+        commands cost no callback thread's wake-up per step (6 % of a vehicle, issue 13)."""
+        sub = self.session.declare_subscriber(key, zenoh.handlers.RingChannel(capacity))
+        return _ZPolled(self._keep(sub), sub)
 
     def declare_liveliness(self, token: str) -> Handle:
         return self._keep(self.session.liveliness().declare_token(token))

@@ -30,6 +30,7 @@ from hfa_bus import (
     DropCounter,
     Keys,
     MessageQueue,
+    PolledMessages,
     SimAction,
     SimControl,
     SimSensors,
@@ -92,6 +93,11 @@ class PlantService:
         if self._event_driven:
             self._commands = None
             self._command_handle = bus.subscribe(self.keys.actuator_cmd, self._on_command)
+        elif config.sync is SyncMode.REALTIME:
+            # Read once per tick: no thread woken per command (issue 13, CPU per vehicle).
+            self._commands = PolledMessages(bus, self.keys.actuator_cmd, ActuatorCommand,
+                                            self._command_drops)
+            self._command_handle = None
         else:
             self._commands = MessageQueue(bus, self.keys.actuator_cmd, ActuatorCommand,
                                           self._command_drops)

@@ -124,3 +124,17 @@ def test_one_receive_worker_unless_zenoh_runtime_says_otherwise(env, expected):
     out = subprocess.run([sys.executable, "-c", _RX_THREADS], capture_output=True, text=True,
                          timeout=60, env=child_env, cwd=Path(__file__).parents[3], check=True)
     assert int(out.stdout.split()[-1]) == expected, out.stderr[-2000:]
+
+
+def test_a_polled_subscription_keeps_the_samples_for_drain_and_stops_when_closed():
+    with ZenohBus.open(ZenohConfig()) as bus:
+        polled = bus.subscribe_polled(K.plant_status, capacity=4)
+        assert polled.drain() == []
+        for k in range(6):  # two more than it keeps: the oldest go
+            bus.publish(K.plant_status, bytes([k]))
+        time.sleep(0.3)  # local delivery: long since in the ring
+        assert polled.drain() == [bytes([k]) for k in range(2, 6)] and polled.drain() == []
+        polled.close()
+        bus.publish(K.plant_status, b"late")
+        time.sleep(0.2)
+        assert polled.drain() == []

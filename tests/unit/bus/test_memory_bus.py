@@ -13,6 +13,7 @@ from hfa_bus import (
     Keys,
     MemoryNetwork,
     MessageQueue,
+    PolledMessages,
     encode,
     publish_message,
     subscribe_messages,
@@ -169,3 +170,21 @@ def test_the_plant_builds_ground_truth_only_while_somebody_listens():
     got = truths.drain()
     assert len(got) == 3 and got[-1].step == plant.core.step
     plant.close()
+
+
+def test_polled_messages_come_decoded_oldest_first_with_bad_payloads_counted():
+    net = MemoryNetwork()
+    bus = net.bus()
+    drops = DropCounter(K.actuator_cmd)
+    polled = PolledMessages(net.bus(), K.actuator_cmd, ActuatorCommand, drops, capacity=3)
+    assert polled.drain() == []
+    publish_message(bus, K, command(1))
+    bus.publish(K.actuator_cmd, b"not a message")
+    publish_message(bus, K, command(2))
+    assert [m.step for m in polled.drain()] == [1, 2] and drops.total == 1
+    for step in range(3, 8):  # five where three are kept: the oldest go
+        publish_message(bus, K, command(step))
+    assert [m.step for m in polled.drain()] == [5, 6, 7]
+    polled.close()
+    publish_message(bus, K, command(8))
+    assert polled.drain() == []
