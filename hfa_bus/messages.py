@@ -553,7 +553,11 @@ def _burst_namespace() -> dict:
             "command period the actuator rate is constant and the signals are smooth, so a\n"
             "rule over these points is exact to high order. Output-only mode: only\n"
             "the airspeed and its derivative are valid (as in ``Sensors``), the other\n"
-            "derivatives are NaN."),
+            "derivatives are NaN.\n\n"
+            "The simulated plant publishes bursts only while somebody subscribes to them; the\n"
+            "autopilot subscribes while it needs them (Algorithm 2 and the state-variable\n"
+            "filters all the time, Algorithm 1 for a learning run). A device that always\n"
+            "publishes them is fine; one that never does is flown on the step ends."),
         "__annotations__": {},
         "__module__": __name__,
     }
