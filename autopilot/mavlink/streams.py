@@ -9,6 +9,7 @@ jitter; a link that falls more than one interval behind restarts from ``now``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -60,16 +61,35 @@ def interval_from_hz(rate_hz: float) -> float | None:
     return max(MIN_INTERVAL_S, 1.0 / rate_hz)
 
 
-COALESCE_S = 0.025
-"""A stream due within this much of now goes out with the ones due now.
-Deadlines still advance by whole intervals, so rates are exact; a message leaves at most
-25 ms early. Without it every stream on every link woke the MAVLink thread on its own:
-about 115 wake-ups a second for the default streams on three links (issue 13, CPU per
-vehicle), against the 10 of the fastest default stream."""
+COALESCE_S = 0.002
+"""A stream or heartbeat due within this much of now goes out now: the timer's slack, so
+that a wake-up a moment early does not leave its messages to a wake-up of their own. The
+deadlines themselves coincide because they sit on their intervals' grids (``on_grid``)."""
+
+
+def on_grid(t_s: float, interval_s: float) -> float:
+    """The first multiple of ``interval_s`` at or after ``t_s`` (on the clock's own zero).
+
+    Every deadline sits on its interval's grid, whichever link it belongs to and whenever
+    the link opened: the 4 Hz streams then leave with the 10 Hz ones at 0.5 s, the heartbeat
+    with both on the second, and the links' messages together. With deadlines counted from
+    each link's opening, and gathered only within 25 ms, the MAVLink thread woke 36 times a
+    second for the default streams on two links; on the grid, 12 (issue 13)."""
+    k = math.ceil(t_s / interval_s - 1e-9)
+    return k * interval_s
+
+
+def _next_on_grid(deadline_s: float, interval_s: float) -> float:
+    """The grid point after a deadline: one interval on when the deadline was on the grid,
+    0.5 to 1.5 intervals on when it was not (a link's first message, sent at once)."""
+    return on_grid(deadline_s + 0.5 * interval_s, interval_s)
 
 
 class StreamSchedule:
-    """The per-link schedule: interval and next deadline per stream, plus the heartbeat."""
+    """The per-link schedule: interval and next deadline per stream, plus the heartbeat.
+
+    A new link gets its first heartbeat and every stream at once (a peer sees the vehicle
+    without waiting), then each on its grid (``on_grid``)."""
 
     def __init__(self, default_rate_hz: Callable[[str], float], now_s: float):
         self._default_rate_hz = default_rate_hz
@@ -77,9 +97,9 @@ class StreamSchedule:
         self._explicit: set[int] = set()
         self._next: dict[int, float] = {}
         self.next_heartbeat_s = now_s
-        for k, s in enumerate(STREAMS):
+        for s in STREAMS:
             self._interval[s.msg_id] = self._default(s)
-            self._next[s.msg_id] = now_s + 0.003 * k  # stagger the first burst
+            self._next[s.msg_id] = now_s
 
     def _default(self, s: StreamDef) -> float | None:
         return interval_from_hz(self._default_rate_hz(s.rate_param)) if s.rate_param else None
@@ -125,17 +145,22 @@ class StreamSchedule:
             if interval is None or now_s + COALESCE_S < self._next[s.msg_id]:
                 continue
             out.append(s)
-            nxt = self._next[s.msg_id] + interval
-            self._next[s.msg_id] = nxt if nxt > now_s - interval else now_s + interval
+            # The grid point after this deadline (whole intervals: the rate is exact); one
+            # that fell more than an interval behind restarts on the grid after now.
+            nxt = _next_on_grid(self._next[s.msg_id], interval)
+            self._next[s.msg_id] = (nxt if nxt > now_s - interval
+                                    else on_grid(now_s + interval, interval))
         return out
 
     def heartbeat_due(self, now_s: float) -> bool:
-        if now_s < self.next_heartbeat_s:  # exactly on the second: peers time links by it
+        # On the second (peers time links by it), which is on every stream's grid too.
+        if now_s + COALESCE_S < self.next_heartbeat_s:
             return False
-        nxt = self.next_heartbeat_s + HEARTBEAT_INTERVAL_S
-        self.next_heartbeat_s = nxt if nxt > now_s - HEARTBEAT_INTERVAL_S else now_s + 1.0
+        nxt = _next_on_grid(self.next_heartbeat_s, HEARTBEAT_INTERVAL_S)
+        self.next_heartbeat_s = (nxt if nxt > now_s - HEARTBEAT_INTERVAL_S
+                                 else on_grid(now_s + 1.0, HEARTBEAT_INTERVAL_S))
         return True
 
     def next_due_s(self) -> float:
         streams = [self._next[m] for m, i in self._interval.items() if i is not None]
-        return min([self.next_heartbeat_s, *(t - COALESCE_S for t in streams)])
+        return min([self.next_heartbeat_s, *streams])  # every stream may be off

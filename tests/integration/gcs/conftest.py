@@ -79,6 +79,10 @@ def wait_for(m, type_, cond, timeout_s=8.0):
 
 
 def read_param(m, name, timeout_s=3.0):
+    # What came before the request first: a change broadcast earlier (PARAM_VALUE on every
+    # link) may still wait in the socket and would read as the answer.
+    while m.recv_match(blocking=False) is not None:
+        pass
     for _ in range(3):
         m.mav.param_request_read_send(SYSID, 1, name.encode(), -1)
         pv = wait_for(m, "PARAM_VALUE", lambda p: p.param_id == name, timeout_s / 3)

@@ -3,6 +3,7 @@
 import math
 from collections import Counter
 
+import numpy as np
 import pytest
 
 from autopilot.mavlink import telemetry
@@ -163,3 +164,49 @@ def test_snapshot_failure_keeps_heartbeating():
     ep.open_link("gcs", 0.0, ("127.0.0.1", 14550))
     frames = [o for t in range(5) for o in ep.tick(float(t))]
     assert len(frames) >= 5 and ep.counters["vehicle_errors"] >= 5
+
+
+def _serve(schedules, t0, t1):
+    """The server's loop over these schedules, waking at ``next_due_s`` (injected time):
+    the wake-up times, and each schedule's send times per stream and of its heartbeats."""
+    wakes, sent = [], [{} for _ in schedules]
+    now = t0
+    while now < t1:
+        wakes.append(now)
+        for sched, out in zip(schedules, sent, strict=True):
+            if sched.heartbeat_due(now):
+                out.setdefault("HEARTBEAT", []).append(now)
+            for s in sched.due(now):
+                out.setdefault(s.name, []).append(now)
+        now = max(now, min(sched.next_due_s() for sched in schedules))
+    return wakes, sent
+
+
+def test_links_opened_apart_share_their_wake_ups_and_keep_exact_rates():
+    from autopilot.mavlink.streams import StreamSchedule
+
+    values = ParameterStore().values()
+    # Opened 0.37 s apart at odd times: without a shared grid every stream of each link had
+    # its own phase (36 wake-ups a second for two links); on the grid, 12.
+    links = [StreamSchedule(values.__getitem__, 100.013), StreamSchedule(values.__getitem__,
+                                                                         100.383)]
+    wakes, sent = _serve(links, 100.013, 130.0)
+    settled = [t for t in wakes if t >= 101.0]
+    assert len(settled) / 29.0 <= 12.5
+    for out in sent:
+        hb = out["HEARTBEAT"]
+        assert np.allclose(np.diff(hb[1:]), 1.0) and hb[1] == pytest.approx(round(hb[1]))
+        att = [t for t in out["ATTITUDE"] if t >= 101.0]
+        assert np.allclose(np.diff(att), 0.1)  # 10 Hz exactly, on the tenths
+        assert len([t for t in out["VFR_HUD"] if 101.0 <= t < 121.0]) == 80  # 4 Hz
+    # the same instants on both links once the second has joined the grid
+    assert sent[0]["ATTITUDE"][-50:] == sent[1]["ATTITUDE"][-50:]
+
+
+def test_with_every_stream_off_the_next_deadline_is_the_heartbeat():
+    from autopilot.mavlink.streams import StreamSchedule
+
+    sched = StreamSchedule(ParameterStore().values().__getitem__, 10.25)
+    sched.request_data_stream(mavlink.MAV_DATA_STREAM_ALL, 0, False, 10.25)
+    assert sched.due(10.25) == [] and sched.heartbeat_due(10.25)
+    assert sched.next_due_s() == pytest.approx(11.0)  # the second after, on its grid
