@@ -22,7 +22,7 @@ from autopilot.mavlink import events, params_protocol, services, signing, teleme
 from autopilot.mavlink.codec import MAVLink, mavlink, new_mavlink, pack, parse
 from autopilot.mavlink.commands import Command, CommandProcessor
 from autopilot.mavlink.personality import ARDUPLANE, Personality
-from autopilot.mavlink.streams import RATE_PARAMS, StreamSchedule
+from autopilot.mavlink.streams import RATE_PARAMS, StreamSchedule, grid_phase
 from autopilot.mavlink.telemetry import Origin, PositionIntegrator, TelemetryContext
 from autopilot.mavlink.vehicle import VehicleControl, VehicleSnapshot
 from autopilot.parameters import ParameterStore
@@ -144,7 +144,8 @@ class MavlinkEndpoint:
         if self.config.signing_key is not None:
             signing.enable(mav, self.config.signing_key, self._link_counter, self._unix_time(),
                            sign_outgoing=True)
-        schedule = StreamSchedule(lambda p: float(self.params.get(p)), now_s)
+        schedule = StreamSchedule(lambda p: float(self.params.get(p)), now_s,
+                                  grid_phase(self.config.system_id))
         self._links[name] = _Link(name, default_peer, stream, mav, schedule, self._link_counter)
 
     def close_link(self, name: str) -> None:

@@ -67,39 +67,57 @@ that a wake-up a moment early does not leave its messages to a wake-up of their 
 deadlines themselves coincide because they sit on their intervals' grids (``on_grid``)."""
 
 
-def on_grid(t_s: float, interval_s: float) -> float:
-    """The first multiple of ``interval_s`` at or after ``t_s`` (on the clock's own zero).
-
-    Every deadline sits on its interval's grid, whichever link it belongs to and whenever
-    the link opened: the 4 Hz streams then leave with the 10 Hz ones at 0.5 s, the heartbeat
-    with both on the second, and the links' messages together. With deadlines counted from
-    each link's opening, and gathered only within 25 ms, the MAVLink thread woke 36 times a
-    second for the default streams on two links; on the grid, 12 (issue 13)."""
-    k = math.ceil(t_s / interval_s - 1e-9)
-    return k * interval_s
+GOLDEN = 0.6180339887498949
 
 
-def _next_on_grid(deadline_s: float, interval_s: float) -> float:
+def grid_phase(system_id: int) -> float:
+    """This vehicle's grid offset in [0, 1) s: vehicles side by side (a fleet) spread their
+    MAVLink wake-ups over the interval instead of all waking at the same instant (one grid
+    for all of them put ten autopilots' telemetry on the same instants: the fleet's control
+    steps then came up to 49 ms apart). Golden-ratio steps: a fleet of ten (system ids 1,
+    3, ..., 29) falls at least 3 ms apart on the 10 Hz grid."""
+    return (system_id * GOLDEN) % 1.0
+
+
+def on_grid(t_s: float, interval_s: float, phase_s: float = 0.0) -> float:
+    """The first point of the grid ``phase_s + k * interval_s`` at or after ``t_s``.
+
+    Every deadline of a vehicle sits on its interval's grid, whichever link it belongs to
+    and whenever the link opened: the 4 Hz streams then leave with the 10 Hz ones at 0.5 s,
+    the heartbeat with both on the second, and the links' messages together. With
+    deadlines counted from each link's opening, and gathered only within 25 ms, the MAVLink
+    thread woke 36 times a second for the default streams on two links; on the grid, 12
+    (issue 13)."""
+    k = math.ceil((t_s - phase_s) / interval_s - 1e-9)
+    return phase_s + k * interval_s
+
+
+def _next_on_grid(deadline_s: float, interval_s: float, phase_s: float) -> float:
     """The grid point after a deadline: one interval on when the deadline was on the grid,
-    0.5 to 1.5 intervals on when it was not (a link's first message, sent at once)."""
-    return on_grid(deadline_s + 0.5 * interval_s, interval_s)
+    0.5 to 1.5 intervals on when it was not (a stream asked for at once)."""
+    return on_grid(deadline_s + 0.5 * interval_s, interval_s, phase_s)
 
 
 class StreamSchedule:
     """The per-link schedule: interval and next deadline per stream, plus the heartbeat.
 
-    A new link gets its first heartbeat and every stream at once (a peer sees the vehicle
-    without waiting), then each on its grid (``on_grid``)."""
+    A new link's heartbeat and streams start at their next grid points (``on_grid``): within
+    a second, as from any autopilot heartbeating at 1 Hz; a stream asked for by
+    SET_MESSAGE_INTERVAL or REQUEST_DATA_STREAM goes out at once, then on its grid."""
 
-    def __init__(self, default_rate_hz: Callable[[str], float], now_s: float):
+    def __init__(self, default_rate_hz: Callable[[str], float], now_s: float,
+                 phase_s: float = 0.0):
         self._default_rate_hz = default_rate_hz
+        self.phase_s = phase_s
+        """The vehicle's grid offset (``grid_phase``): the same for all its links."""
         self._interval: dict[int, float | None] = {}
         self._explicit: set[int] = set()
         self._next: dict[int, float] = {}
-        self.next_heartbeat_s = now_s
+        self.next_heartbeat_s = on_grid(now_s, HEARTBEAT_INTERVAL_S, phase_s)
         for s in STREAMS:
-            self._interval[s.msg_id] = self._default(s)
-            self._next[s.msg_id] = now_s
+            interval = self._interval[s.msg_id] = self._default(s)
+            self._next[s.msg_id] = now_s if interval is None else on_grid(now_s, interval,
+                                                                          phase_s)
 
     def _default(self, s: StreamDef) -> float | None:
         return interval_from_hz(self._default_rate_hz(s.rate_param)) if s.rate_param else None
@@ -147,18 +165,18 @@ class StreamSchedule:
             out.append(s)
             # The grid point after this deadline (whole intervals: the rate is exact); one
             # that fell more than an interval behind restarts on the grid after now.
-            nxt = _next_on_grid(self._next[s.msg_id], interval)
+            nxt = _next_on_grid(self._next[s.msg_id], interval, self.phase_s)
             self._next[s.msg_id] = (nxt if nxt > now_s - interval
-                                    else on_grid(now_s + interval, interval))
+                                    else on_grid(now_s + interval, interval, self.phase_s))
         return out
 
     def heartbeat_due(self, now_s: float) -> bool:
-        # On the second (peers time links by it), which is on every stream's grid too.
+        # Once a second exactly (peers time links by it), on every stream's grid too.
         if now_s + COALESCE_S < self.next_heartbeat_s:
             return False
-        nxt = _next_on_grid(self.next_heartbeat_s, HEARTBEAT_INTERVAL_S)
+        nxt = _next_on_grid(self.next_heartbeat_s, HEARTBEAT_INTERVAL_S, self.phase_s)
         self.next_heartbeat_s = (nxt if nxt > now_s - HEARTBEAT_INTERVAL_S
-                                 else on_grid(now_s + 1.0, HEARTBEAT_INTERVAL_S))
+                                 else on_grid(now_s + 1.0, HEARTBEAT_INTERVAL_S, self.phase_s))
         return True
 
     def next_due_s(self) -> float:

@@ -17,6 +17,7 @@ def test_random_and_mutated_frames_do_not_break_the_endpoint():
             w.ep.tick(1.0 + k * 1e-4)
     assert w.ep.counters["rx_errors"] > 1000 and w.ep.counters["rx_msgs"] > 1000
     assert w.ep.counters["handler_errors"] == 0  # absurd values are refused, not crashed on
+    w.run(1.5, 2.0)  # ticking on in time (the heartbeat due meanwhile goes out late here)
     msgs = w.gcs.decode(w.run(2.0, 4.0))
     assert len(of_type(msgs, "HEARTBEAT")) == 2
     fresh = Gcs(w.ep, "gcs", GCS_PEER, sysid=200)

@@ -206,7 +206,21 @@ def test_links_opened_apart_share_their_wake_ups_and_keep_exact_rates():
 def test_with_every_stream_off_the_next_deadline_is_the_heartbeat():
     from autopilot.mavlink.streams import StreamSchedule
 
-    sched = StreamSchedule(ParameterStore().values().__getitem__, 10.25)
+    sched = StreamSchedule(ParameterStore().values().__getitem__, 10.25, phase_s=0.3)
     sched.request_data_stream(mavlink.MAV_DATA_STREAM_ALL, 0, False, 10.25)
-    assert sched.due(10.25) == [] and sched.heartbeat_due(10.25)
-    assert sched.next_due_s() == pytest.approx(11.0)  # the second after, on its grid
+    assert sched.due(10.25) == [] and not sched.heartbeat_due(10.25)
+    assert sched.next_due_s() == pytest.approx(10.3)  # the heartbeat's grid point
+    assert sched.heartbeat_due(10.3) and sched.next_due_s() == pytest.approx(11.3)
+
+
+def test_vehicles_of_a_fleet_wake_at_their_own_instants():
+    from autopilot.fleet import vehicles
+    from autopilot.mavlink.streams import grid_phase, on_grid
+
+    phases = sorted(grid_phase(v.system_id) % 0.1 for v in vehicles(10, 0))
+    spacing = np.diff([*phases, phases[0] + 0.1])
+    assert spacing.min() >= 0.003  # on the 10 Hz grid, ten vehicles at least 3 ms apart
+    p = grid_phase(7)
+    t = on_grid(1234.5678, 0.1, p)
+    assert t >= 1234.5678 and on_grid(t, 0.25, p) - t < 0.25
+    assert ((t - p) / 0.1) == pytest.approx(round((t - p) / 0.1))
