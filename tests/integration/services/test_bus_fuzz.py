@@ -70,6 +70,10 @@ def test_malformed_payloads_on_every_key_are_counted_dropped_and_change_nothing(
                  and fuzz.has_subscribers(KEYS.sensors), 10, "the fuzzer connected")
         time.sleep(0.5)
         before_status, before_plant = obs.status, obs.plant
+        # What the services log from here on is the fuzz's (start-up is not under test
+        # here: once in CI the plant's watchdog tripped 0.2 s after it started, before the
+        # autopilot's first commands had settled, with the machine busy).
+        logs_from = (len(svc.plant.log()), len(svc.autopilot.log()))
         t_sim0 = obs.sim_time()
         # Reliable and blocking (none lost, the receivers set the pace) but not express: the
         # services' publishers send each message at once, which took 92 s for these 700,000;
@@ -110,6 +114,7 @@ def test_malformed_payloads_on_every_key_are_counted_dropped_and_change_nothing(
         assert (plant.paused, plant.speed_factor, plant.eta0_rad) == (
             0, 1.0, before_plant.eta0_rad)
         assert plant.watchdog == WatchdogState.COMMANDED
+        assert plant.command_timeouts == before_plant.command_timeouts  # no trip meanwhile
         assert plant.step > before_plant.step
         assert (status.mode, status.airspeed_setpoint_m_s, status.gain_updates) == (
             before_status.mode, before_status.airspeed_setpoint_m_s, before_status.gain_updates)
@@ -131,5 +136,6 @@ def test_malformed_payloads_on_every_key_are_counted_dropped_and_change_nothing(
     for key in (KEYS.actuator_cmd, KEYS.sim_control, KEYS.sensors, KEYS.sensor_burst):
         assert key in counted and counted[key][1] == N, (key, counted.get(key))
     assert counted[KEYS.sim_control][0] == 0  # not one control request got through
-    assert "reset to the trim" not in plant_log and "holding trim" not in plant_log
-    assert "failsafe" not in pilot_log and "Traceback" not in plant_log + pilot_log
+    plant_fuzz, pilot_fuzz = plant_log[logs_from[0]:], pilot_log[logs_from[1]:]
+    assert "reset to the trim" not in plant_fuzz and "holding trim" not in plant_fuzz
+    assert "failsafe" not in pilot_fuzz and "Traceback" not in plant_log + pilot_log
