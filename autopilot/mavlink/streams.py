@@ -92,10 +92,13 @@ def on_grid(t_s: float, interval_s: float, phase_s: float = 0.0) -> float:
     return phase_s + k * interval_s
 
 
-def _next_on_grid(deadline_s: float, interval_s: float, phase_s: float) -> float:
-    """The grid point after a deadline: one interval on when the deadline was on the grid,
-    0.5 to 1.5 intervals on when it was not (a stream asked for at once)."""
-    return on_grid(deadline_s + 0.5 * interval_s, interval_s, phase_s)
+def _next_on_grid(deadline_s: float, now_s: float, interval_s: float, phase_s: float) -> float:
+    """The deadline after one just served: the grid point after it (one interval on when it
+    was on the grid, 0.5 to 1.5 intervals when it was not: a stream asked for at once), so
+    rates are exact; one that fell more than an interval behind restarts on the grid after
+    now."""
+    nxt = on_grid(deadline_s + 0.5 * interval_s, interval_s, phase_s)
+    return nxt if nxt > now_s - interval_s else on_grid(now_s + interval_s, interval_s, phase_s)
 
 
 class StreamSchedule:
@@ -163,20 +166,16 @@ class StreamSchedule:
             if interval is None or now_s + COALESCE_S < self._next[s.msg_id]:
                 continue
             out.append(s)
-            # The grid point after this deadline (whole intervals: the rate is exact); one
-            # that fell more than an interval behind restarts on the grid after now.
-            nxt = _next_on_grid(self._next[s.msg_id], interval, self.phase_s)
-            self._next[s.msg_id] = (nxt if nxt > now_s - interval
-                                    else on_grid(now_s + interval, interval, self.phase_s))
+            self._next[s.msg_id] = _next_on_grid(self._next[s.msg_id], now_s, interval,
+                                                 self.phase_s)
         return out
 
     def heartbeat_due(self, now_s: float) -> bool:
         # Once a second exactly (peers time links by it), on every stream's grid too.
         if now_s + COALESCE_S < self.next_heartbeat_s:
             return False
-        nxt = _next_on_grid(self.next_heartbeat_s, HEARTBEAT_INTERVAL_S, self.phase_s)
-        self.next_heartbeat_s = (nxt if nxt > now_s - HEARTBEAT_INTERVAL_S
-                                 else on_grid(now_s + 1.0, HEARTBEAT_INTERVAL_S, self.phase_s))
+        self.next_heartbeat_s = _next_on_grid(self.next_heartbeat_s, now_s,
+                                              HEARTBEAT_INTERVAL_S, self.phase_s)
         return True
 
     def next_due_s(self) -> float:

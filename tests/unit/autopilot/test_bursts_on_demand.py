@@ -29,6 +29,14 @@ def _core(algorithm: int) -> AutopilotCore:
     return AutopilotCore(with_model(control_settings(values), load_design_model()))
 
 
+def _service(tmp_path, algorithm: int, now: list[float]):
+    """An autopilot service on a memory bus, its clock ``now[0]``; and a probe of that bus."""
+    net = MemoryNetwork()
+    service = AutopilotService(net.bus(), _core(algorithm), "vfa1", StateStore(tmp_path),
+                               clock=lambda: now[0])
+    return service, net.bus()
+
+
 def test_the_plant_publishes_bursts_only_while_somebody_subscribes():
     net = MemoryNetwork()
     now = [0.0]
@@ -59,12 +67,9 @@ def test_the_plant_publishes_bursts_only_while_somebody_subscribes():
 
 
 def test_algorithm1_subscribes_to_bursts_for_a_learning_run_only(tmp_path):
-    net = MemoryNetwork()
-    probe = net.bus()
     now = [100.0]
-    core = _core(1)
-    service = AutopilotService(net.bus(), core, "vfa1", StateStore(tmp_path),
-                               clock=lambda: now[0])
+    service, probe = _service(tmp_path, 1, now)
+    core = service.core
     try:
         assert not core.wants_bursts() and not probe.has_subscribers(K.sensor_burst)
         offline.fly(core, PlantCore(PlantConfig()), core.s.steady_time_s + 1.0)
@@ -84,12 +89,8 @@ def test_algorithm1_subscribes_to_bursts_for_a_learning_run_only(tmp_path):
 
 
 def test_a_refused_learning_request_drops_its_burst_subscription_after_the_hold(tmp_path):
-    net = MemoryNetwork()
-    probe = net.bus()
     now = [100.0]
-    core = _core(1)
-    service = AutopilotService(net.bus(), core, "vfa1", StateStore(tmp_path),
-                               clock=lambda: now[0])
+    service, probe = _service(tmp_path, 1, now)
     try:
         service._last_sensor_wall = now[0]
         outcome = service.start_learning()  # never flown: not steady
@@ -102,10 +103,8 @@ def test_a_refused_learning_request_drops_its_burst_subscription_after_the_hold(
 
 
 def test_algorithm2_keeps_its_burst_subscription_its_filters_take_every_sub_sample(tmp_path):
-    net = MemoryNetwork()
-    probe = net.bus()
-    core = _core(2)
-    service = AutopilotService(net.bus(), core, "vfa1", StateStore(tmp_path))
+    service, probe = _service(tmp_path, 2, [100.0])
+    core = service.core
     try:
         assert core.wants_bursts() and probe.has_subscribers(K.sensor_burst)
         service._sync_bursts()
