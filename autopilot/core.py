@@ -58,6 +58,8 @@ from hfa_bus import AutopilotMode, LearningPhase
 N_STATES = len(LEARNER_STATE_IDX)
 """Plant states the learner sees: x_c = [V, alpha, h, theta, q, eta, eta_dot]."""
 SVF_DEFAULT_RAD_S = 10.0
+EXCURSION_LOWPASS_S = 0.25
+"""Time constant of the low-pass through which the excursion stop sees V and the dihedral."""
 """Corner of the state-variable filters when the sensors leave derivatives out."""
 A2_ORDER = 6
 """Algorithm 2's filter order: the paper's 6-state design model (no h). With the altitude
@@ -523,6 +525,7 @@ class AutopilotCore:
         if not self._engaged:  # bumpless: start from the measured actuator positions
             self._u = m.u.copy()
             self._engaged = True
+            self._exc_lowpass = None  # the excursion low-pass restarts from this sample
             self._prev = None
             if self.s.setpoint_slew_ft_s2 > 0 and math.isfinite(m.x[0]):
                 self.reference_ft_s = float(m.x[0])  # and ramp from the speed flown
@@ -557,7 +560,8 @@ class AutopilotCore:
                 and ep.phase is LearningPhase.EXCITATION and self._prev[2]):
             ep.add_step(m.step, Z_step, V_step, h_sub)
         exploring = ep is not None and ep.phase is LearningPhase.EXCITATION
-        if exploring and self._excursion(m):
+        smooth = self._smooth_excursion_signals(m, h)
+        if exploring and self._excursion(m, smooth):
             exploring = False
         v = -self.gain_in_use() @ z
         if exploring:
@@ -578,14 +582,30 @@ class AutopilotCore:
         self._prev = (m.step, Z_step[-1], exploring, m.u[idx].copy())
         return self._u.copy()
 
-    def _excursion(self, m: Measurement) -> bool:
+    def _smooth_excursion_signals(self, m: Measurement, h: float) -> tuple[float, float]:
+        """V and the dihedral through a first-order low-pass (``EXCURSION_LOWPASS_S``),
+        every step, so that the excursion stop judges the aircraft, not a noisy sample:
+        on the ``typical`` sensors single samples of the pitot (0.1 m/s rms) moved 0.54
+        m/s from the start while the airspeed moved 0.01 m/s, and stopped the run. The
+        filter leaves sqrt(h / (2 tau)) = 0.14 of the noise (0.014 m/s, 0.3 mrad)."""
+        x = (float(m.x[0]), float(m.x[5]) if m.full_state else math.nan)
+        lp = self._exc_lowpass
+        if lp is None or not all(map(math.isfinite, lp[:1])):
+            self._exc_lowpass = x
+            return x
+        a = min(1.0, h / EXCURSION_LOWPASS_S)
+        self._exc_lowpass = tuple(
+            xi if not math.isfinite(li) else li + a * (xi - li) for xi, li in zip(x, lp))
+        return self._exc_lowpass
+
+    def _excursion(self, m: Measurement, smooth: tuple[float, float]) -> bool:
         """Stop an excitation that moved V or the dihedral too far (and say so)."""
         if self._exc_origin is None:
-            self._exc_origin = (float(m.x[0]), float(m.x[5]) if m.full_state else math.nan)
+            self._exc_origin = smooth
             return False
         v0, eta0 = self._exc_origin
-        dv = abs(m.x[0] - v0)
-        deta = abs(m.x[5] - eta0) if m.full_state else 0.0
+        dv = abs(smooth[0] - v0)
+        deta = abs(smooth[1] - eta0) if m.full_state else 0.0
         if dv <= self.s.excursion_airspeed_ft_s and not deta > self.s.excursion_eta_rad:
             return False
         what = (f"airspeed moved {dv * 0.3048:.2f} m/s" if dv > self.s.excursion_airspeed_ft_s
@@ -668,6 +688,7 @@ class AutopilotCore:
         return z
 
     _exc_origin: tuple[float, float] | None = None
+    _exc_lowpass: tuple[float, float] | None = None
     _svf: StateVariableFilters | None = None
     _svf_prev: np.ndarray | None = None
     _svf_h: float = 0.01

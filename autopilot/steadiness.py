@@ -13,8 +13,18 @@ Hence the limits are RELATIVE to the excitation (``AutopilotCore`` sets them to
 ``steady_ratio`` times the response the next episode's excitation will cause), and each
 monitored signal must have a small MEAN over the last ``window_s``: the mean, not the
 samples, so that sensor noise does not keep a steady aircraft from learning. A mean
-counts as zero when it is within its limit or within three standard errors of the
-samples (noise of std sigma over N samples gives a mean of std sigma / sqrt(N)).
+counts as zero when it is within its limit or within three standard errors of itself.
+
+The standard error is that of CORRELATED samples (batch means): each block is cut into
+``SUB_BLOCKS`` equal stretches, and ``SE = s / sqrt(SUB_BLOCKS)`` with ``s`` the spread of
+the stretches' means about their block's mean, pooled over the blocks. The naive
+``sigma / sqrt(N)`` holds for white samples only; what the autopilot monitors is filtered
+(the state-variable filters) and moved by the noise through the feedback, and on the
+``typical`` sensors (and 1/100 of them) the spread of 2 s means was 2.5-5 times the naive
+figure, so that a steady aircraft was never steady (measured: 0 % of 60 s). Stretches of
+0.4 s follow the measured spread within a factor 0.8-2 on every signal (README,
+"Noisy sensors"). A smooth transient has stretches of nearly equal means, hence a small
+error, and is still caught.
 """
 
 from __future__ import annotations
@@ -23,6 +33,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+SUB_BLOCKS = 5
+"""Stretches per block for the standard error of its mean (2 s blocks: 0.4 s each)."""
 
 
 @dataclass(frozen=True)
@@ -81,12 +94,35 @@ class SteadinessMonitor:
         # oldest sample first, so that the blocks are consecutive stretches of time
         ordered = np.roll(self._buf, -self._i, axis=0)
         block_s = self.window_s / self.blocks
-        for part in np.array_split(ordered, self.blocks):
+        parts = np.array_split(ordered, self.blocks)
+        allowed = np.maximum(self.limits, 3.0 * _standard_error(parts))
+        for part in parts:
             mean = part.mean(axis=0)
-            std = part.std(axis=0, ddof=1)
-            allowed = np.maximum(self.limits, 3.0 * std / math.sqrt(len(part)))
             for k, sig in enumerate(self.signals):
                 if abs(mean[k]) > allowed[k]:
                     return False, (f"{sig.name} {mean[k]:.2g} {sig.unit} (mean over "
                                    f"{block_s:.0f} s; steady below {allowed[k]:.2g})")
         return True, ""
+
+
+def _standard_error(parts: list[np.ndarray]) -> np.ndarray:
+    """Standard error of one block's mean per signal, from batch means pooled over blocks.
+
+    Each block (rows: samples) is cut into ``SUB_BLOCKS`` stretches; the stretches' means
+    scatter about their block's mean with variance ``s^2`` (pooled, ``blocks (SUB_BLOCKS -
+    1)`` degrees of freedom), and a block's mean has variance ``s^2 / SUB_BLOCKS`` as long
+    as the samples' correlation is shorter than a stretch. Blocks too short to cut fall
+    back on the white-sample figure ``std / sqrt(N)``.
+    """
+    dev, dof, naive = 0.0, 0, []
+    for part in parts:
+        n = len(part) // SUB_BLOCKS
+        naive.append(part.std(axis=0, ddof=1) / math.sqrt(len(part)))
+        if n < 2:
+            continue
+        means = part[: n * SUB_BLOCKS].reshape(SUB_BLOCKS, n, -1).mean(axis=1)
+        dev = dev + ((means - means.mean(axis=0)) ** 2).sum(axis=0)
+        dof += SUB_BLOCKS - 1
+    if dof == 0:
+        return np.max(naive, axis=0)
+    return np.sqrt(dev / dof / SUB_BLOCKS)

@@ -53,6 +53,84 @@ def test_a_slow_oscillation_passing_zero_is_caught_by_the_blocks():
     assert single.verdict()[0] and not blocks.verdict()[0]
 
 
+def _ar1(rng, n, phi, std):
+    """Zero-mean AR(1) noise of stationary std ``std``: correlated like filtered noise."""
+    x = np.empty(n)
+    x[0] = std * rng.standard_normal()
+    e = std * math.sqrt(1 - phi * phi) * rng.standard_normal(n)
+    for k in range(1, n):
+        x[k] = phi * x[k - 1] + e[k]
+    return x
+
+
+def test_correlated_noise_is_steady_and_an_offset_in_it_is_not():
+    # Filtered noise (correlation time 0.1 s at 100 Hz, the autopilot's 10 s window of five
+    # 2 s blocks): a block's mean scatters about 4.5x more than std / sqrt(N) says. The
+    # batch-means error (0.4 s stretches) follows it; the naive one called such an
+    # aircraft unsteady in most windows.
+    rng = np.random.default_rng(3)
+    m = SteadinessMonitor((SteadySignal("x", 1e-6, "u"),), window_s=10.0, step_s=0.01,
+                          blocks=5)
+    phi = math.exp(-0.01 / 0.1)
+    steady = 0
+    for _ in range(40):
+        for v in _ar1(rng, 1000, phi, 0.05):
+            m.add((v,))
+        steady += m.verdict()[0]
+    assert steady >= 34
+    for v in 0.05 + _ar1(rng, 1000, phi, 0.05):  # an offset of the noise's size
+        m.add((v,))
+    ok, why = m.verdict()
+    assert not ok and why.startswith("x 0.0")
+
+
+def test_on_noisy_sensors_a_steady_aircraft_is_steady_and_a_transient_is_caught():
+    # Measured before the batch-means error: on typical sensors and on 1/100 of them the
+    # vehicle was steady 0 % of 60 s of level flight. A speed change leaves slow modes
+    # larger than that noise, which must still keep learning back.
+    for scale in (1.0, 0.01):
+        core = AutopilotCore(_settings())
+        plant = PlantCore(PlantConfig(sensor_set="typical", sensor_scale=scale, seed=0))
+        _fly(core, plant, 12.0)
+        verdicts = []
+        for _ in range(20):
+            _fly(core, plant, 0.5)
+            verdicts.append(core.steady()[0])
+        assert sum(verdicts) >= 15, (scale, verdicts)
+    # 1/100 of typical: the slow modes after +1 ft/s stand above the noise for minutes
+    # (at typical the noise covers them after about 30 s; at 1/10 after 100 s)
+    core.set_setpoint(69.0)
+    verdicts = []
+    for _ in range(30):
+        _fly(core, plant, 1.0)
+        verdicts.append(core.steady())
+    assert not any(ok for ok, _ in verdicts), verdicts
+
+
+def test_noisy_samples_do_not_stop_an_excitation():
+    # Typical sensors, seed 2: single pitot samples (0.1 m/s rms) 0.54 m/s from the start
+    # stopped the run ("airspeed moved") while the airspeed moved 0.01 m/s. The stop now
+    # sees V and the dihedral through a 0.25 s low-pass.
+    core = AutopilotCore(_settings())
+    plant = PlantCore(PlantConfig(sensor_set="typical", sensor_scale=1.0, seed=2))
+    _fly(core, plant, 11.0)
+    for _ in range(40):  # until steady (the noise's 2 s means of e scatter: 3 sigma)
+        _fly(core, plant, 0.5)
+        if core.steady()[0]:
+            break
+    assert core.start_learning().accepted
+    v0 = plant.sim.x[0]
+    worst = 0.0
+    for _ in range(2500):
+        offline.step(core, plant)
+        worst = max(worst, abs(plant.sim.x[0] - v0) * 0.3048)
+        if core.modes.mode is not AutopilotMode.LEARNING:
+            break
+    assert worst < 0.1
+    assert core.episode.reason is not None
+    assert "excitation stopped" not in (core.episode.reason or "")
+
+
 def test_the_window_must_be_full_and_a_non_finite_sample_restarts_it():
     m = _monitor()
     for _ in range(99):
@@ -160,8 +238,8 @@ def test_a_stored_learned_gain_is_flown_as_learned_and_speed_changes_are_allowed
 @pytest.mark.parametrize("scale", [1.0, 0.1])
 def test_on_typical_sensors_the_vehicle_flies_and_never_takes_a_worse_gain(scale):
     # Measured (learning/README.md, "Noisy sensors"): at typical noise and at 1/10 of it
-    # the learning is refused (not steady: the noise moves the slow modes) or rejected;
-    # whatever happens, the gain in use stays and the aircraft keeps flying.
+    # the learning starts and is rejected (the data do not determine the gain); whatever
+    # happens, the gain in use stays and the aircraft keeps flying.
     core = AutopilotCore(_settings())
     plant = PlantCore(PlantConfig(sensor_set="typical", sensor_scale=scale, seed=4))
     before = core.gain.K
