@@ -590,12 +590,13 @@ class AutopilotCore:
         filter leaves sqrt(h / (2 tau)) = 0.14 of the noise (0.014 m/s, 0.3 mrad)."""
         x = (float(m.x[0]), float(m.x[5]) if m.full_state else math.nan)
         lp = self._exc_lowpass
-        if lp is None or not all(map(math.isfinite, lp[:1])):
+        if lp is None:
             self._exc_lowpass = x
             return x
         a = min(1.0, h / EXCURSION_LOWPASS_S)
+        # a channel that was not finite (no dihedral in output-only flight) restarts
         self._exc_lowpass = tuple(
-            xi if not math.isfinite(li) else li + a * (xi - li) for xi, li in zip(x, lp))
+            li + a * (xi - li) if math.isfinite(li) else xi for xi, li in zip(x, lp, strict=True))
         return self._exc_lowpass
 
     def _excursion(self, m: Measurement, smooth: tuple[float, float]) -> bool:
