@@ -13,14 +13,18 @@ from autopilot.learning.confidence import solve_with_confidence
 from plant_sim.core import PlantCore
 
 
-def step(core: AutopilotCore, plant: PlantCore) -> None:
-    """One sensor period: Sensors (and the burst) in, the command out, the plant advanced,
-    a pending learning job solved."""
+def advance(core: AutopilotCore, plant: PlantCore) -> None:
+    """One sensor period: Sensors (and the burst) in, the command out, the plant advanced."""
     msg = plant.sensors()
     burst = burst_from_message(plant.burst()) if plant.step else None
     u = core.step(measurement_from_sensors(msg), burst)
     plant.apply_command(command_message(msg.step, msg.time_ns, u))
     plant.advance()
+
+
+def step(core: AutopilotCore, plant: PlantCore) -> None:
+    """:func:`advance`, then a pending learning job solved."""
+    advance(core, plant)
     job = core.pending_solve()
     if job is not None:
         core.finish_learning(solve_with_confidence(
