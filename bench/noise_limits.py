@@ -244,6 +244,30 @@ def _sensitivity_lines(rel: float = 0.01) -> list[str]:
             f"{np.median(every):.2g}, worst {np.max(every):.2g}"]
 
 
+def table(scales, rms_values, seeds, window_s: float = 120.0,
+          plant_model: PlantModel = PlantModel.LINEAR):
+    """Markdown rows (a generator: one line per run as it finishes), header first."""
+    yield ("| sensors | excitation rms (rad/s) | seed | Algorithm 1 | eq. (26), IV "
+           "| fitted model, IV |")
+    yield "| --- | --- | --- | --- | --- | --- |"
+    for scale in scales:
+        for rms in rms_values:
+            for seed in seeds:
+                rec = record(scale, seed, rms, window_s, plant_model)
+                sensors = "ideal" if scale == 0 else f"typical x {scale:g}"
+                head = f"| {sensors} | {rms:g} | {seed} | "
+                if rec is None:
+                    yield head + "did not start | | |"
+                    continue
+                inst = instrument_panels(rec)
+                cells = []
+                for ok, why, K in (solve_irl(rec), solve_irl_iv(rec, inst),
+                                   solve_model_iv(rec, inst)):
+                    g = _gap(rec, K)
+                    cells.append(f"gap {g:.2g}" + ("" if ok else f" (rejected: {why[:32]})"))
+                yield head + " | ".join(cells) + " |"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.noise_limits", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -261,23 +285,8 @@ def main(argv=None) -> int:
     plant_model = PlantModel.LINEAR if a.plant == "linear" else PlantModel.NONLINEAR
     if a.seeds < 1 or not 1.0 <= a.window <= 240.0:
         ap.error("need --seeds >= 1 and 1 <= --window <= 240")
-    print("| sensors | excitation rms (rad/s) | seed | irl | irl-iv | model-iv |")
-    print("| --- | --- | --- | --- | --- | --- |")
-    for scale in a.scale:
-        for rms in a.rms:
-            for seed in range(a.seeds):
-                rec = record(scale, seed, rms, a.window, plant_model)
-                if rec is None:
-                    print(f"| x {scale:g} | {rms:g} | {seed} | did not run | | |")
-                    continue
-                inst = instrument_panels(rec)
-                cells = []
-                for ok, why, K in (solve_irl(rec), solve_irl_iv(rec, inst),
-                                   solve_model_iv(rec, inst)):
-                    g = _gap(rec, K)
-                    cells.append(f"gap {g:.2g}" + ("" if ok else f" (rejected: {why[:32]})"))
-                print(f"| x {scale:g} | {rms:g} | {seed} | " + " | ".join(cells) + " |",
-                      flush=True)
+    for line in table(a.scale, a.rms, range(a.seeds), a.window, plant_model):
+        print(line, flush=True)
     return 0
 
 

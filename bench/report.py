@@ -223,17 +223,20 @@ def _fig_envelope(out: Path, plt, runs, Q, R) -> tuple[list[float], list[float]]
     return ol_max, cl_max
 
 
-def noise_section(seeds, scales) -> list[str]:
-    """The noise ladder (issue 15) for both algorithms: Markdown lines."""
+def noise_section(seeds, scales, limits_seeds=range(3), limits_rms=(3e-4, 1e-3, 2e-3)
+                  ) -> list[str]:
+    """The noise ladder (issue 15) for both algorithms, then what three estimators make of
+    a noisy window on the linear plant (``bench.noise_limits``): Markdown lines."""
+    from bench import noise_limits
     from bench.noise_ladder import ladder, summary_rows
 
     lines = ["## Learning on noisy sensors", "",
              "The autopilot core and the plant core (the services' code, one loop, no bus), "
              "nonlinear plant at 5 deg, the `typical` sensor set scaled, default parameters, "
              f"one run per seed ({len(seeds)} seeds per row) from the start gain. Cost gap of "
-             "the gain in use after an applied run; excursions while exciting; the reasons of "
-             "the others. autopilot/learning/README.md, 'Noisy sensors', says why the noisy "
-             "rows are refused or rejected.", ""]
+             "the gain in use after an applied run; excursions of the true state from trim "
+             "while exciting; the reasons of the others. autopilot/learning/README.md, "
+             "'Noisy sensors', says why the noisy rows are rejected.", ""]
     head = ("| sensors | applied | gap median | gap worst | airspeed excursion (m/s) | "
             "dihedral excursion (deg) | refused / rejected: reasons |\n"
             "| --- | --- | --- | --- | --- | --- | --- |")
@@ -241,11 +244,18 @@ def noise_section(seeds, scales) -> list[str]:
         runs = ladder(scales, seeds, algorithm)
         what = " (V and the actuators only)" if algorithm == 2 else ""
         lines += [f"Algorithm {algorithm}{what}:", "", head, *summary_rows(runs), ""]
+    if limits_seeds and limits_rms:
+        lines += ["What the noisy data can give, on plant_sim's LINEAR plant (no nonlinearity), "
+                  "1/100 of the typical noise, window 120 s: Algorithm 1, eq. (26) with "
+                  "instrumental variables, and a fitted z' = A z + B v with the same instruments "
+                  "then its LQR-PI (`python -m bench.noise_limits`). Cost gap of each gain:", "",
+                  *noise_limits.table((0.01,), limits_rms, limits_seeds), ""]
     return lines
 
 
 def run(out: Path = OUT, n_repeats: int = N_REPEATS, envelope_deg=ENVELOPE_DEG,
-        noise_seeds=range(10), noise_scales=None) -> Path:
+        noise_seeds=range(10), noise_scales=None, limits_seeds=range(3),
+        limits_rms=(3e-4, 1e-3, 2e-3)) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     plt = _plt()
     Qw, Rw = autopilot_weights()
@@ -441,7 +451,7 @@ def run(out: Path = OUT, n_repeats: int = N_REPEATS, envelope_deg=ENVELOPE_DEG,
         err_lin, gap_lin, rec_lin = linear_plant_learning(tmp)
     from bench.noise_ladder import SCALES
 
-    lines += noise_section(noise_seeds, noise_scales or SCALES)
+    lines += noise_section(noise_seeds, noise_scales or SCALES, limits_seeds, limits_rms)
     lines += ["## The same learning run on the linear plant", "",
               "plant_sim's linearization as the plant (`--model linear`), same services and "
               f"defaults, one run from the factory gain: {rec_lin['iterations']} iterations, "
