@@ -58,9 +58,9 @@ from hfa_bus import AutopilotMode, LearningPhase
 N_STATES = len(LEARNER_STATE_IDX)
 """Plant states the learner sees: x_c = [V, alpha, h, theta, q, eta, eta_dot]."""
 SVF_DEFAULT_RAD_S = 10.0
+"""Corner of the state-variable filters when the sensors leave derivatives out."""
 EXCURSION_LOWPASS_S = 0.25
 """Time constant of the low-pass through which the excursion stop sees V and the dihedral."""
-"""Corner of the state-variable filters when the sensors leave derivatives out."""
 A2_ORDER = 6
 """Algorithm 2's filter order: the paper's 6-state design model (no h). With the altitude
 (order 7) the 297-column data were rank deficient (294..296): h is barely observable
