@@ -114,15 +114,14 @@ def _standard_error(parts: list[np.ndarray]) -> np.ndarray:
     as the samples' correlation is shorter than a stretch. Blocks too short to cut fall
     back on the white-sample figure ``std / sqrt(N)``.
     """
-    dev, dof, naive = 0.0, 0, []
+    dev, dof = 0.0, 0
     for part in parts:
         n = len(part) // SUB_BLOCKS
-        naive.append(part.std(axis=0, ddof=1) / math.sqrt(len(part)))
         if n < 2:
             continue
         means = part[: n * SUB_BLOCKS].reshape(SUB_BLOCKS, n, -1).mean(axis=1)
         dev = dev + ((means - means.mean(axis=0)) ** 2).sum(axis=0)
         dof += SUB_BLOCKS - 1
     if dof == 0:
-        return np.max(naive, axis=0)
+        return np.max([p.std(axis=0, ddof=1) / math.sqrt(len(p)) for p in parts], axis=0)
     return np.sqrt(dev / dof / SUB_BLOCKS)

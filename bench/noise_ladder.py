@@ -20,7 +20,7 @@ from autopilot.core import AutopilotCore
 from autopilot.parameters import ParameterStore
 from autopilot.settings import control_settings
 from bench import offline
-from hfa_bus import AutopilotMode, MeasurementMode
+from hfa_bus import AutopilotMode, MeasurementMode, PlantModel
 from plant_sim.core import PlantConfig, PlantCore
 
 SCALES = (0.0, 0.01, 0.1, 1.0)
@@ -39,19 +39,34 @@ class LadderRun:
     dihedral_excursion_deg: float
 
 
-def one_run(scale: float, seed: int, algorithm: int = 1, overrides: dict | None = None
-            ) -> LadderRun:
+def steady_vehicle(scale: float, seed: int, algorithm: int = 1, overrides: dict | None = None,
+                   plant_model: PlantModel = PlantModel.NONLINEAR):
+    """``(core, plant, settings, model, x_trim)``: the autopilot's default parameters (with
+    ``overrides``), the ``typical`` sensors at ``scale`` (``ideal`` at 0), flown from the
+    plant's trim state ``x_trim`` until the core is steady (at most ``STEADY_WAIT_S``)."""
     values = ParameterStore().values()
     values["IRL_ALGO"] = algorithm
     values.update(overrides or {})
-    settings = with_model(control_settings(values, seed=seed), load_design_model())
     model = load_design_model()
+    settings = with_model(control_settings(values, seed=seed), model)
     core = AutopilotCore(settings)
     plant = PlantCore(PlantConfig(
-        sensor_set="typical" if scale > 0 else "ideal", sensor_scale=scale or 1.0,
-        seed=seed, measurement=(MeasurementMode.FULL_STATE if algorithm == 1
-                                else MeasurementMode.OUTPUT_ONLY)))
-    v0, eta0 = plant.sim.x[0], plant.sim.x[5]
+        model=plant_model, sensor_set="typical" if scale > 0 else "ideal",
+        sensor_scale=scale or 1.0, seed=seed,
+        measurement=(MeasurementMode.FULL_STATE if algorithm == 1
+                     else MeasurementMode.OUTPUT_ONLY)))
+    x_trim = np.array(plant.sim.x, float)
+    for _ in range(int(STEADY_WAIT_S * 100)):
+        offline.step(core, plant)
+        if plant.step > 100 * (settings.steady_time_s + 1) and core.steady()[0]:
+            break
+    return core, plant, settings, model, x_trim
+
+
+def one_run(scale: float, seed: int, algorithm: int = 1, overrides: dict | None = None
+            ) -> LadderRun:
+    core, plant, settings, model, x_trim = steady_vehicle(scale, seed, algorithm, overrides)
+    v0, eta0 = x_trim[0], x_trim[5]
     excursions = [0.0, 0.0]
 
     def step() -> None:
@@ -60,10 +75,6 @@ def one_run(scale: float, seed: int, algorithm: int = 1, overrides: dict | None 
             excursions[0] = max(excursions[0], abs(plant.sim.x[0] - v0) * 0.3048)
             excursions[1] = max(excursions[1], math.degrees(abs(plant.sim.x[5] - eta0)))
 
-    for _ in range(int(STEADY_WAIT_S * 100)):
-        step()
-        if plant.step > 100 * (settings.steady_time_s + 1) and core.steady()[0]:
-            break
     started = core.start_learning()
     if started.accepted:
         while core.modes.mode is AutopilotMode.LEARNING:

@@ -35,15 +35,14 @@ import numpy as np  # noqa: E402
 import scipy.linalg as sla  # noqa: E402
 
 from autopilot.baseline import cost_gap, load_design_model, with_model  # noqa: E402
-from autopilot.core import SVF_DEFAULT_RAD_S, AutopilotCore  # noqa: E402
+from autopilot.core import SVF_DEFAULT_RAD_S  # noqa: E402
 from autopilot.learning import algorithm1  # noqa: E402
 from autopilot.learning.augmented import AugmentedSystem, augment, lqr_pi  # noqa: E402
 from autopilot.learning.panels import PanelAccumulator  # noqa: E402
 from autopilot.parameters import ParameterStore  # noqa: E402
 from autopilot.settings import control_settings  # noqa: E402
-from bench import offline  # noqa: E402
+from bench import noise_ladder, offline  # noqa: E402
 from hfa_bus import AutopilotMode, PlantModel  # noqa: E402
-from plant_sim.core import PlantConfig, PlantCore  # noqa: E402
 
 WEAK_WINDOW_S = 1.0
 WEAK_HOP_S = 0.05
@@ -53,18 +52,9 @@ def record(scale: float, seed: int, rms: float, window_s: float,
            plant_model: PlantModel = PlantModel.LINEAR) -> dict | None:
     """One learning window through the core: its data, the panels (sub-samples of z and v
     per control step) and the excitation that drove each panel; None if it did not run."""
-    values = ParameterStore().values()
-    values.update({"EXC_RMS": rms, "IRL_WINDOW": window_s, "IRL_SVF_W": SVF_DEFAULT_RAD_S})
-    model = load_design_model()
-    settings = with_model(control_settings(values, seed=seed), model)
-    core = AutopilotCore(settings)
-    plant = PlantCore(PlantConfig(model=plant_model, seed=seed,
-                                  sensor_set="typical" if scale > 0 else "ideal",
-                                  sensor_scale=scale or 1.0))
-    for _ in range(12000):
-        offline.step(core, plant)
-        if plant.step > 100 * (settings.steady_time_s + 1) and core.steady()[0]:
-            break
+    core, plant, settings, model, _ = noise_ladder.steady_vehicle(
+        scale, seed, 1, {"EXC_RMS": rms, "IRL_WINDOW": window_s, "IRL_SVF_W": SVF_DEFAULT_RAD_S},
+        plant_model)
     if not core.start_learning().accepted:
         return None
     ep = core.episode
