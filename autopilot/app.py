@@ -7,7 +7,7 @@ owns no thread itself (the caller runs ``service.run()`` and stops it).
 from __future__ import annotations
 
 import logging
-import math
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,6 +16,8 @@ from autopilot.core import AutopilotCore
 from autopilot.parameters import ParameterStore
 from autopilot.service import AutopilotService, load_learned_gain
 from autopilot.settings import control_settings
+from autopilot.sim_eta import PARAM as SIM_ETA_PARAM
+from autopilot.sim_eta import SimEtaBinding
 from autopilot.state_store import StateStore
 from hfa_bus import Bus
 from hfa_bus.units import M_TO_FT
@@ -68,20 +70,20 @@ def build_autopilot(bus: Bus, vehicle: str, state_dir: str | Path, *,
     if learned is not None:
         log.info("learned gain reloaded from %s", store.path("learned_gain"))
 
-    reverting: list[bool] = []  # non-empty while a refused CTRL_BASELINE is put back
-    mirroring: list[bool] = []  # non-empty while SIM_ETA_DEG is set from the plant's status
+    # Set while THIS thread puts a refused CTRL_BASELINE back (thread-local: a ground
+    # station's write on another thread meanwhile is not an echo).
+    reverting = threading.local()
+    sim_eta = SimEtaBinding(params, service.request_trim_move, lambda: (
+        None if service.plant_status is None else service.plant_status.eta0_rad),
+        service.emit)
 
     def on_param_change(name: str, value) -> None:
         # Read-only parameters are the autopilot's own outputs (learned gain, status);
         # telemetry rates belong to the MAVLink endpoint. Neither changes the control law.
         if params.definition(name).read_only or name.startswith("TEL_"):
             return
-        if name == "SIM_ETA_DEG":
-            if mirroring:
-                return
-            outcome = service.request_trim_move(math.radians(float(value)))
-            if not outcome.accepted:  # said by the service; the parameter shows the plant's
-                _mirror_plant_eta(force=True)
+        if name == SIM_ETA_PARAM:
+            sim_eta.on_param_change(name, value)
             return
         if name in ("SIM_SENSORS", "SIM_SNS_SCALE"):
             values = params.values()
@@ -89,17 +91,17 @@ def build_autopilot(bus: Bus, vehicle: str, state_dir: str | Path, *,
                                        float(values["SIM_SNS_SCALE"]))
             return
         if name == "CTRL_BASELINE":
-            if reverting:
+            if getattr(reverting, "active", False):
                 return
             with service.lock:
                 outcome = core.request_baseline() if value else core.request_hold()
             if not outcome.accepted:  # put the parameter back: it must say what flies
                 log.warning("CTRL_BASELINE=%s refused: %s", value, outcome.reason)
-                reverting.append(True)
+                reverting.active = True
                 try:
                     params.set_internal("CTRL_BASELINE", 0 if value else 1)
                 finally:
-                    reverting.clear()
+                    reverting.active = False
             return
         with service.lock:
             outcome = core.reconfigure(with_model(control_settings(params.values(), seed=seed),
@@ -107,21 +109,8 @@ def build_autopilot(bus: Bus, vehicle: str, state_dir: str | Path, *,
         if not outcome.accepted:
             log.warning("parameter %s not applied now: %s", name, outcome.reason)
 
-    def _mirror_plant_eta(force: bool = False) -> None:
-        """SIM_ETA_DEG shows the plant's trim dihedral (it ramps during a move)."""
-        status = service.plant_status
-        if status is None or not math.isfinite(status.eta0_rad):
-            return
-        eta_deg = round(math.degrees(status.eta0_rad), 3)
-        if force or abs(eta_deg - float(params.get("SIM_ETA_DEG"))) > 0.005:
-            mirroring.append(True)
-            try:
-                params.set_internal("SIM_ETA_DEG", min(max(eta_deg, 0.0), 40.0))
-            finally:
-                mirroring.clear()
-
     params.add_listener(on_param_change)
-    service.tick_hooks.append(_mirror_plant_eta)
+    service.tick_hooks.append(lambda: sim_eta.tick(service.clock()))
     app = Autopilot(service, params)
     if mavlink_plan is not None:
         from autopilot.mavlink.server import MavlinkServer

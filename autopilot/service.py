@@ -182,7 +182,7 @@ class AutopilotService:
         if not alive:
             with self.lock:
                 self.core.sensors_lost()
-            self._emit("plant lost (liveliness): failsafe")
+            self.emit("plant lost (liveliness): failsafe")
 
     @property
     def plant_alive(self) -> bool:
@@ -228,13 +228,13 @@ class AutopilotService:
         also announced (STATUSTEXT)."""
         outcome = self._trim_move_problem(eta_rad)
         if not outcome.accepted:
-            self._emit(f"trim move refused: {outcome.reason}")
+            self.emit(f"trim move refused: {outcome.reason}")
             return outcome
         self._sim_requests += 1
         publish_message(self.bus, self.keys, SimControl(
             self._sim_requests, self.last_time_ns, SimAction.SET_ETA, 0, float(eta_rad),
             math.nan))
-        self._emit(f"trim dihedral {math.degrees(eta_rad):.2f} deg requested")
+        self.emit(f"trim dihedral {math.degrees(eta_rad):.2f} deg requested")
         return Outcome.ok()
 
     def request_sensor_set(self, sensor_set: int, scale: float) -> Outcome:
@@ -249,7 +249,7 @@ class AutopilotService:
         self._sim_requests += 1
         publish_message(self.bus, self.keys, SimSensors(self._sim_requests, self.last_time_ns,
                                                         sid, 0, float(scale)))
-        self._emit(f"sensor set {sid.name.lower()} x{scale:g} requested")
+        self.emit(f"sensor set {sid.name.lower()} x{scale:g} requested")
         return Outcome.ok()
 
     def _trim_move_problem(self, eta_rad: float) -> Outcome:
@@ -281,7 +281,8 @@ class AutopilotService:
         for drops in (self.sensor_drops, self.burst_drops):
             log.info("bus payloads %s", drops.summary())
 
-    def _emit(self, text: str) -> None:
+    def emit(self, text: str) -> None:
+        """Say ``text``: the event log, the log, and ``on_event`` (STATUSTEXT)."""
         self.event_log.append(text)
         log.info("%s", text)
         if self.on_event is not None:
@@ -334,7 +335,7 @@ class AutopilotService:
             was = self.core.modes.mode
             self.core.sensors_lost()
             if self.core.modes.mode is not was:
-                self._emit(f"no sensors for {self.data_timeout_s:.1f} s: failsafe")
+                self.emit(f"no sensors for {self.data_timeout_s:.1f} s: failsafe")
 
     def _burst_for(self, step: int):
         """The ``SensorBurst`` of ``step``, waiting up to ``BURST_WAIT_S`` for it.
@@ -406,7 +407,7 @@ class AutopilotService:
                 log.exception("learning solver failed")
                 self.core.episode.abort(f"solver error: {exc}")
                 self.core.modes.learning_finished(applied=False)
-                self._emit(f"learning rejected: solver error: {exc}")
+                self.emit(f"learning rejected: solver error: {exc}")
                 return
             data = self.core.episode.data() if self.core.episode is not None else None
             if self.solver is None:
@@ -427,7 +428,7 @@ class AutopilotService:
             return
         for f in self._saves:
             if f.exception() is not None:
-                self._emit(f"learning records NOT persisted: {f.exception()}")
+                self.emit(f"learning records NOT persisted: {f.exception()}")
         with self.lock:
             result, self._pending_result, self._saves = self._pending_result, None, []
             self.core.finish_learning(result)
@@ -467,7 +468,7 @@ class AutopilotService:
         try:
             self.store.save(GAIN_RECORD, jsonable(record))
         except Exception as exc:
-            self._emit(f"learned gain NOT persisted: {exc}")
+            self.emit(f"learned gain NOT persisted: {exc}")
 
     def _persist_episode(self, result, data, applied: bool) -> None:
         """The last episode's data and diagnostics (accepted or not), for reports and
@@ -476,7 +477,7 @@ class AutopilotService:
             self.store.save(EPISODE_RECORD, jsonable(self._episode_record(result, data,
                                                                           applied)))
         except Exception as exc:
-            self._emit(f"learning data NOT persisted: {exc}")
+            self.emit(f"learning data NOT persisted: {exc}")
 
     def _episode_record(self, result, data, applied: bool) -> dict:
         """The record as arrays: ``jsonable`` (in the solver process if there is one) makes
@@ -509,7 +510,7 @@ class AutopilotService:
         with self.lock:
             events, self.core.events = self.core.events, []
         for e in events:
-            self._emit(e)
+            self.emit(e)
 
     def _publish_status(self) -> None:
         with self.lock:

@@ -136,10 +136,14 @@ def repeated_learning(gcs: Gcs, obs: Observer, n_runs: int, K_start, *, eta_deg:
 
 def move_trim(gcs: Gcs, obs: Observer, eta_deg: float, timeout_s: float = 300.0) -> None:
     """Set ``SIM_ETA_DEG`` over MAVLink and wait until the plant reports the new trim."""
+    gcs.texts.clear()
     gcs.set_param("SIM_ETA_DEG", eta_deg)
-    wait_for(lambda: obs.plant is not None
-             and abs(math.degrees(obs.plant.eta0_rad) - eta_deg) < 1e-6,
-             timeout_s, f"the plant at the {eta_deg} deg trim")
+    try:
+        wait_for(lambda: obs.plant is not None
+                 and abs(math.degrees(obs.plant.eta0_rad) - eta_deg) < 1e-6,
+                 timeout_s, f"the plant at the {eta_deg} deg trim")
+    except AssertionError as exc:  # what the autopilot said about it, for the post-mortem
+        raise AssertionError(f"{exc}; autopilot said: {list(gcs.texts)}") from None
 
 
 def continuation(gcs: Gcs, obs: Observer, etas_deg, K_start, *, judge: Judge | None = None,

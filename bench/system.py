@@ -181,13 +181,27 @@ class Gcs:
                 self.texts.append(msg.text)
 
     def set_param(self, name: str, value: float, timeout_s: float = 5.0) -> float:
+        """PARAM_SET; returns the value of the first PARAM_VALUE for ``name`` after it."""
+        self._drain_param_values()
         self.m.mav.param_set_send(*self.target, name.encode(), float(value),
                                   mavutil.mavlink.MAV_PARAM_TYPE_REAL32)
         return self._param_value(name, timeout_s)
 
     def get_param(self, name: str, timeout_s: float = 5.0) -> float:
+        self._drain_param_values()
         self.m.mav.param_request_read_send(*self.target, name.encode(), -1)
         return self._param_value(name, timeout_s)
+
+    def _drain_param_values(self) -> None:
+        """Drop the PARAM_VALUEs already received (echoes of earlier changes, which the
+        autopilot broadcasts to every link), so the next one read answers the next
+        request; STATUSTEXTs met on the way are kept in ``texts``."""
+        for _ in range(10_000):  # bounded: what is buffered, not what keeps arriving
+            msg = self.m.recv_match(type=["PARAM_VALUE", "STATUSTEXT"], blocking=False)
+            if msg is None:
+                return
+            if msg.get_type() == "STATUSTEXT":
+                self.texts.append(msg.text)
 
     def _param_value(self, name: str, timeout_s: float) -> float:
         deadline = time.monotonic() + timeout_s
