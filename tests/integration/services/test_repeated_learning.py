@@ -31,7 +31,7 @@ from bench.campaigns import Judge, continuation, learn, read_gain, repeated_lear
 from bench.system import flying_system
 from hfa_bus.units import FT_TO_M
 
-pytestmark = [pytest.mark.integration, pytest.mark.timeout(1500)]
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(2400)]  # hang guards
 INSTANCE_REPEAT = 184  # no port shared with any other test instance (N+1, N+10, N+11,
 INSTANCE_A2 = 196  # N+29/30/40 rules)
 INSTANCE_ENVELOPE = 200

@@ -17,7 +17,7 @@ from bench.campaigns import move_trim
 from bench.system import flying_system
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(300)]
-INSTANCE = 248  # ports 248+{0,1,10,11,29,30,40}: shared with no other test
+INSTANCE = 250  # no port shared with any other test instance (autopilot/mavlink/links.py)
 
 
 def test_sixteen_trim_moves_in_a_row_each_reach_the_plant_and_read_back(tmp_path):

@@ -1,0 +1,55 @@
+"""Issue 15 safety through the real services: learning on noisy sensors never flies a worse
+gain.
+
+Plant and autopilot as two processes over zenoh, lockstep, nonlinear plant at 6 deg (so
+that the factory gain, designed at 5 deg, is not the optimum: cost gap 2.2e-3), the
+``typical`` sensors at 1/100, learning started over MAVLink with the defaults. Whatever
+the data allow, each run ends with a final answer: applied within the issue's bar for
+this noise (1e-3), or rejected with a reason (a STATUSTEXT) and the gain in use unchanged.
+The offline ladder (``bench.noise_ladder``) measures the same code without the bus.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pymavlink import mavutil
+
+from autopilot.baseline import factory_gain, load_design_model
+from bench.campaigns import Judge, learn, read_gain
+from bench.system import flying_system
+
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(900)]
+INSTANCE = 252  # no port shared with any other test instance (autopilot/mavlink/links.py)
+ETA_DEG = 6.0
+
+
+def test_learning_on_1_100_of_typical_sensors_applies_within_1e3_or_keeps_the_gain(tmp_path):
+    judge = Judge()
+    K = factory_gain(load_design_model())
+    gap_start = judge.gap(K, ETA_DEG)
+    assert 1e-3 < gap_start < 1e-2  # there is something to learn
+    with flying_system(tmp_path, tmp_path / "state", INSTANCE,
+                       plant_args=("--sync", "lockstep", "--eta-deg", str(ETA_DEG),
+                                   "--sensors", "typical", "--sensor-scale", "0.01",
+                                   "--seed", "3")) as (svc, obs, gcs):
+        outcomes = []
+        for _ in range(2):
+            ack, text, waited = learn(gcs, obs, max_wait_sim_s=600.0)
+            assert ack.result in (mavutil.mavlink.MAV_RESULT_ACCEPTED,
+                                  mavutil.mavlink.MAV_RESULT_FAILED,
+                                  mavutil.mavlink.MAV_RESULT_DENIED), ack
+            applied = ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED
+            # the gain in use: the learned one once there is one (IRL_K_VALID), else K
+            K_after = read_gain(gcs) if gcs.get_param("IRL_K_VALID") else K
+            gap = judge.gap(K_after, ETA_DEG)
+            outcomes.append((applied, text, gap))
+            print(f"{'applied' if applied else 'not applied'}: {text!r}, waited {waited:.0f} s,"
+                  f" gap {gap_start:.2e} -> {gap:.2e}", flush=True)
+            if applied:
+                assert gap <= 1e-3
+            else:
+                assert text and ("rejected" in text or "not" in text), text  # a reason
+                np.testing.assert_array_equal(K_after, K)  # the gain in use stays
+            K = K_after
+        assert "departed" not in svc.plant.log()
