@@ -47,6 +47,7 @@ class SimEtaBinding:
         self._own = threading.local()
         self._lock = threading.Lock()
         self._shown_deg: float | None = None  # the plant report last written
+        self._last_deg = float(params.get(PARAM))  # what the parameter said before a write
         self._pending: tuple[float, float | None] | None = None  # (deg, deadline)
 
     # -- a ground station's write (any thread) -------------------------------------------
@@ -55,10 +56,12 @@ class SimEtaBinding:
             return
         outcome = self._request_move(math.radians(float(value)))
         if not outcome.accepted:  # the service said why; show what the plant flies
-            self._show(force=True)
+            if not self._show(force=True):  # no report yet: what it said before
+                self._write(self._last_deg)
             return
         with self._lock:
             self._pending = (round(float(value), 3), None)  # deadline set by the next tick
+            self._last_deg = float(value)
 
     # -- the plant's report (service thread) ---------------------------------------------
     def tick(self, now_s: float) -> None:
@@ -85,17 +88,25 @@ class SimEtaBinding:
             return None
         return round(math.degrees(eta), 3)
 
-    def _show(self, force: bool) -> None:
+    def _show(self, force: bool) -> bool:
+        """Write the plant's reported trim; False if there is no report (or it waits)."""
         reported = self._reported_deg()
         if reported is None:
-            return
+            return False
         with self._lock:
             if not force and self._pending is not None:
-                return  # a ground station's value waits for the plant's answer
+                return False  # a ground station's value waits for the plant's answer
             self._shown_deg = reported
+        self._write(reported)
+        return True
+
+    def _write(self, value_deg: float) -> None:
         d = self._params.definition(PARAM)
+        value_deg = min(max(value_deg, d.minimum), d.maximum)
         self._own.writing = True
         try:
-            self._params.set_internal(PARAM, min(max(reported, d.minimum), d.maximum))
+            self._params.set_internal(PARAM, value_deg)
         finally:
             self._own.writing = False
+        with self._lock:
+            self._last_deg = value_deg

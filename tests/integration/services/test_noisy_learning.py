@@ -17,6 +17,8 @@ from pymavlink import mavutil
 
 from autopilot.baseline import factory_gain, load_design_model
 from bench.campaigns import Judge, learn, read_gain
+from bench.noise_ladder_services import main as services_main
+from bench.noise_ladder_services import one_run as services_one_run
 from bench.system import flying_system
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(900)]
@@ -53,3 +55,29 @@ def test_learning_on_1_100_of_typical_sensors_applies_within_1e3_or_keeps_the_ga
                 np.testing.assert_array_equal(K_after, K)  # the gain in use stays
             K = K_after
         assert "departed" not in svc.plant.log()
+
+
+def test_the_services_ladder_measures_a_run_as_the_offline_ladder_does(tmp_path):
+    # bench.noise_ladder_services (the ladder through the services): noise-free the run is
+    # applied at the Riccati gain with no excursion; at 1/100 of typical it ends with a
+    # reason and the (optimal, 5 deg) factory gain stays; the excursions come from the
+    # plant's ground truth and are small but not zero.
+    ideal = services_one_run(tmp_path, 0.0, 0, instance=INSTANCE)
+    assert ideal.outcome == "applied" and ideal.gap < 1e-6, ideal
+    assert ideal.airspeed_excursion_m_s < 0.01 and ideal.dihedral_excursion_deg < 0.01
+    noisy = services_one_run(tmp_path, 0.01, 0, instance=INSTANCE)
+    print(ideal, noisy)
+    assert noisy.outcome.startswith(("rejected: ", "refused: ", "applied")), noisy
+    if noisy.outcome == "applied":
+        assert noisy.gap <= 1e-3
+    else:
+        assert len(noisy.outcome) > len("rejected: ") + 5 and noisy.gap < 1e-8
+    assert 0.0 < noisy.dihedral_excursion_deg < 0.5 and noisy.airspeed_excursion_m_s < 0.5
+
+
+def test_the_services_ladder_cli_refuses_bad_arguments_with_a_message(capsys):
+    for bad in (["--seeds", "0"], ["--scales", "-1"], ["--scales", "nan"], ["--algorithm", "3"]):
+        with pytest.raises(SystemExit) as exc:
+            services_main(bad)
+        assert exc.value.code == 2
+        assert "error" in capsys.readouterr().err

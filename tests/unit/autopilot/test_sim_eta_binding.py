@@ -3,6 +3,8 @@
 import math
 import threading
 
+import pytest
+
 from autopilot.outcome import Outcome
 from autopilot.parameters import ParameterStore
 from autopilot.sim_eta import CONFIRM_S, PARAM, SimEtaBinding
@@ -54,7 +56,7 @@ def test_a_ground_station_write_during_a_mirror_write_on_another_thread_is_reque
     finally:
         release.set()
         t.join(5.0)
-    assert plant.requests == [11.0]
+    assert plant.requests == pytest.approx([11.0])
     assert params.get(PARAM) == 11.0
 
 
@@ -81,7 +83,7 @@ def test_an_unconfirmed_move_is_said_and_the_parameter_shows_the_plant_again():
     binding.tick(100.0 + CONFIRM_S)
     assert params.get(PARAM) == 10.0
     assert len(said) == 1 and "not confirmed" in said[0]
-    assert plant.requests == [11.0]  # the mirror's write asked nothing
+    assert plant.requests == pytest.approx([11.0])  # the mirror's write asked nothing
 
 
 def test_a_refused_move_puts_the_plants_trim_back_at_once():
@@ -92,3 +94,18 @@ def test_a_refused_move_puts_the_plants_trim_back_at_once():
     assert plant.requests == []
     binding.tick(1.0)
     assert params.get(PARAM) == 10.0 and not said
+
+
+def test_a_move_refused_before_any_plant_report_puts_the_previous_value_back():
+    params, plant = ParameterStore(), Plant(10.0)
+    plant.eta_rad = None  # no PlantStatus yet
+    plant.refuse = "no plant"
+    binding = SimEtaBinding(params, plant.request, lambda: plant.eta_rad)
+    params.add_listener(binding.on_param_change)
+    before = params.get(PARAM)
+    assert params.set(PARAM, 12.0).ok
+    assert params.get(PARAM) == before and plant.requests == []
+    plant.refuse = ""
+    assert params.set(PARAM, 12.0).ok  # accepted: it stands until the plant answers
+    binding.tick(0.0)
+    assert params.get(PARAM) == 12.0 and plant.requests == pytest.approx([12.0])

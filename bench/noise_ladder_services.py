@@ -1,0 +1,114 @@
+"""The noise ladder through the real services (issue 15's acceptance conditions).
+
+What ``bench.noise_ladder`` measures with the cores in one loop, measured here with the
+plant and the autopilot as two processes over zenoh (lockstep), learning started over
+MAVLink: one plant per seed (``--sensors typical --sensor-scale S --seed N``, ``ideal`` at
+0), nonlinear, 5 deg, the autopilot's defaults, one run from the start gain. The gap is
+judged against plant_sim's linearization (``campaigns.Judge``), the excursions are the
+plant's ground truth from trim between the learning command and its final answer.
+
+    python -m bench.noise_ladder_services --scales 0 0.01 0.1 1 --seeds 10 [--algorithm 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from pymavlink import mavutil
+
+from bench.campaigns import Judge, learn, read_gain, stored_gain
+from bench.noise_ladder import SCALES, LadderRun, summary_rows
+from bench.system import flying_system
+from hfa_bus.units import FT_TO_M
+from plant_sim.trim import trim_at
+
+INSTANCE = 125  # no port shared with the tests' or the other benches' (mavlink/links.py)
+ETA_DEG = 5.0
+
+
+def _start_gain(algorithm: int) -> np.ndarray:
+    from autopilot.baseline import load_design_model, with_model
+    from autopilot.parameters import ParameterStore
+    from autopilot.settings import control_settings
+
+    values = ParameterStore().values()
+    values["IRL_ALGO"] = algorithm
+    return with_model(control_settings(values), load_design_model()).start_gain()[0]
+
+
+def one_run(tmp: Path, scale: float, seed: int, algorithm: int = 1,
+            judge: Judge | None = None, eta_deg: float = ETA_DEG,
+            instance: int = INSTANCE) -> LadderRun:
+    judge = judge or Judge(algorithm=algorithm)
+    run_dir = tmp / f"a{algorithm}-s{scale:g}-{seed}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    state = run_dir / "state"
+    sensors = (("--sensors", "typical", "--sensor-scale", f"{scale:g}") if scale > 0
+               else ("--sensors", "ideal"))
+    plant_args = ("--sync", "lockstep", "--eta-deg", f"{eta_deg:g}", "--seed", str(seed),
+                  *sensors, *(("--measurement", "output") if algorithm == 2 else ()))
+    autopilot_args = ("--algorithm", str(algorithm)) if algorithm == 2 else ()
+    with flying_system(run_dir, state, instance, plant_args=plant_args,
+                       autopilot_args=autopilot_args) as (_svc, obs, gcs):
+        t0 = obs.sim_time()
+        ack, text, _waited = learn(gcs, obs, max_wait_sim_s=300.0)
+        t1 = obs.sim_time()
+        applied = ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED
+        if algorithm == 1:
+            K = read_gain(gcs) if gcs.get_param("IRL_K_VALID") else _start_gain(1)
+        else:
+            K = stored_gain(state)
+            K = _start_gain(2) if K is None else K
+        rows = [r for r in list(obs.rows) if t0 <= r.time_ns * 1e-9 <= t1]
+    refused = ack.result == mavutil.mavlink.MAV_RESULT_DENIED
+    outcome = ("applied" if applied else
+               f"{'refused' if refused else 'rejected'}: {text.removeprefix('learning ')}")
+    # from the trim, over the whole run (steady waits, excitation, solve): an upper bound
+    x_trim = trim_at(math.radians(eta_deg)).x
+    dv = max((abs(r.airspeed_m_s - x_trim[0] * FT_TO_M) for r in rows), default=0.0)
+    deta = max((abs(r.eta_rad - x_trim[5]) for r in rows), default=0.0)
+    return LadderRun(scale, seed, outcome, judge.gap(K, eta_deg), dv, math.degrees(deta))
+
+
+def ladder(scales=SCALES, seeds=range(10), algorithm: int = 1, on_run=None) -> list[LadderRun]:
+    judge = Judge(algorithm=algorithm)
+    runs = []
+    with tempfile.TemporaryDirectory(prefix="hfa-noise-services-") as tmp:
+        for scale in scales:
+            for seed in seeds:
+                run = one_run(Path(tmp), scale, seed, algorithm, judge)
+                runs.append(run)
+                if on_run is not None:
+                    on_run(run)
+    return runs
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m bench.noise_ladder_services",
+                                description=__doc__.split("\n\n")[0])
+    p.add_argument("--scales", type=float, nargs="+", default=list(SCALES))
+    p.add_argument("--seeds", type=int, default=10)
+    p.add_argument("--algorithm", type=int, choices=(1, 2), default=1)
+    args = p.parse_args(argv)
+    if any(not (math.isfinite(s) and s >= 0) for s in args.scales) or args.seeds < 1:
+        p.error("scales must be finite and >= 0, seeds >= 1")
+
+    def show(r: LadderRun) -> None:
+        print(f"scale {r.scale:g} seed {r.seed}: {r.outcome[:70]}, gap {r.gap:.2e}, "
+              f"V {r.airspeed_excursion_m_s:.3f} m/s, eta {r.dihedral_excursion_deg:.3f} deg",
+              flush=True)
+
+    runs = ladder(args.scales, range(args.seeds), args.algorithm, on_run=show)
+    print("| sensors | applied | gap median | gap worst | V exc. (m/s) | eta exc. (deg) "
+          "| reasons |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    print("\n".join(summary_rows(runs)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
