@@ -65,13 +65,14 @@ def one_run(tmp: Path, scale: float, seed: int, algorithm: int = 1,
             K = _start_gain(2) if K is None else K
         rows = [r for r in list(obs.rows) if t0 <= r.time_ns * 1e-9 <= t1]
     refused = ack.result == mavutil.mavlink.MAV_RESULT_DENIED
-    outcome = ("applied" if applied else
-               f"{'refused' if refused else 'rejected'}: {text.removeprefix('learning ')}")
+    reason = text.removeprefix("learning ").removeprefix("rejected: ")  # STATUSTEXT's 50
+    outcome = ("applied" if applied else f"{'refused' if refused else 'rejected'}: {reason}")
     # from the trim, over the whole run (steady waits, excitation, solve): an upper bound
     x_trim = trim_at(math.radians(eta_deg)).x
     dv = max((abs(r.airspeed_m_s - x_trim[0] * FT_TO_M) for r in rows), default=0.0)
     deta = max((abs(r.eta_rad - x_trim[5]) for r in rows), default=0.0)
-    return LadderRun(scale, seed, outcome, judge.gap(K, eta_deg), dv, math.degrees(deta))
+    return LadderRun(scale, seed, outcome, judge.gap(K, eta_deg), float(dv),
+                     math.degrees(deta))
 
 
 def ladder(scales=SCALES, seeds=range(10), algorithm: int = 1, on_run=None) -> list[LadderRun]:
