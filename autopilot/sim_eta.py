@@ -13,7 +13,9 @@ station's value before the plant has answered it:
 - it writes the plant's trim when the plant's REPORT changes (a new status), when a
   request is refused, or when an accepted request has not been confirmed by the plant
   within ``CONFIRM_S`` (then it also says so), never merely because the parameter and
-  the last report differ (that reverted a fresh write before the plant could answer).
+  the last report differ (that reverted a fresh write before the plant could answer);
+- a write is pending from before its request is sent, so the plant's answer to an earlier
+  move, shown meanwhile, cannot overwrite it.
 """
 
 from __future__ import annotations
@@ -54,14 +56,20 @@ class SimEtaBinding:
     def on_param_change(self, name: str, value) -> None:
         if name != PARAM or getattr(self._own, "writing", False):
             return
-        outcome = self._request_move(math.radians(float(value)))
-        if not outcome.accepted:  # the service said why; show what the plant flies
-            if not self._show(force=True):  # no report yet: what it said before
-                self._write(self._last_deg)
-            return
+        # Pending BEFORE the request: the plant's answer to an earlier move may be shown
+        # by the service thread meanwhile, and must not overwrite this value (it did: the
+        # parameter flipped back to the previous trim until the plant's answer came).
         with self._lock:
+            before = self._last_deg
             self._pending = (round(float(value), 3), None)  # deadline set by the next tick
             self._last_deg = float(value)
+        outcome = self._request_move(math.radians(float(value)))
+        if not outcome.accepted:  # the service said why; show what the plant flies
+            with self._lock:
+                self._pending = None
+                self._last_deg = before
+            if not self._show(force=True):  # no report yet: what it said before
+                self._write(before)
 
     # -- the plant's report (service thread) ---------------------------------------------
     def tick(self, now_s: float) -> None:

@@ -15,8 +15,10 @@ class Plant:
         self.eta_rad: float | None = math.radians(eta_deg)
         self.requests: list[float] = []
         self.refuse = ""
+        self.during_request = lambda: None  # what another thread does meanwhile
 
     def request(self, eta_rad: float) -> Outcome:
+        self.during_request()
         if self.refuse:
             return Outcome.denied(self.refuse)
         self.requests.append(math.degrees(eta_rad))
@@ -109,3 +111,25 @@ def test_a_move_refused_before_any_plant_report_puts_the_previous_value_back():
     assert params.set(PARAM, 12.0).ok  # accepted: it stands until the plant answers
     binding.tick(0.0)
     assert params.get(PARAM) == 12.0 and plant.requests == pytest.approx([12.0])
+
+
+def test_the_answer_to_an_earlier_move_shown_during_a_new_request_does_not_revert_it():
+    # The CI failure of stop 19's first run: 6 then 7 deg in quick succession; the plant's
+    # status for 6 reached the service thread while the request for 7 was being sent, was
+    # shown (nothing was pending yet), and the parameter read 6 until the plant said 7.
+    params, plant, binding, _ = bound(5.0)
+    assert params.set(PARAM, 6.0).ok  # the plant's answer has not come yet
+
+    def service_thread_meanwhile():
+        plant.eta_rad = math.radians(6.0)
+        binding.tick(1.0)
+
+    plant.during_request = service_thread_meanwhile
+    assert params.set(PARAM, 7.0).ok
+    assert params.get(PARAM) == 7.0
+    plant.during_request = lambda: None
+    binding.tick(2.0)  # the plant still says 6: the write stands
+    assert params.get(PARAM) == 7.0
+    plant.eta_rad = math.radians(7.0)
+    binding.tick(3.0)
+    assert params.get(PARAM) == 7.0 and plant.requests == pytest.approx([6.0, 7.0])
