@@ -124,6 +124,11 @@ def test_malformed_payloads_on_every_key_are_counted_dropped_and_change_nothing(
             assert drops.total == N, (cls.__name__, drops.summary())
         for sub in subs:
             sub.close()
+        # The fuzz's log ends here, both services still flying. What follows is the stop: the
+        # autopilot goes first, and on a busy machine the plant can then miss commands for
+        # 0.2 s and hold its trim before its own SIGTERM comes (its watchdog doing its job; CI
+        # met that once), which is not the fuzz's doing.
+        logs_to = (len(svc.plant.log()), len(svc.autopilot.log()))
     finally:
         for c in (fuzz, consumer, obs):
             if c is not None:
@@ -136,6 +141,7 @@ def test_malformed_payloads_on_every_key_are_counted_dropped_and_change_nothing(
     for key in (KEYS.actuator_cmd, KEYS.sim_control, KEYS.sensors, KEYS.sensor_burst):
         assert key in counted and counted[key][1] == N, (key, counted.get(key))
     assert counted[KEYS.sim_control][0] == 0  # not one control request got through
-    plant_fuzz, pilot_fuzz = plant_log[logs_from[0]:], pilot_log[logs_from[1]:]
+    plant_fuzz = plant_log[logs_from[0]:logs_to[0]]
+    pilot_fuzz = pilot_log[logs_from[1]:logs_to[1]]
     assert "reset to the trim" not in plant_fuzz and "holding trim" not in plant_fuzz
     assert "failsafe" not in pilot_fuzz and "Traceback" not in plant_log + pilot_log
