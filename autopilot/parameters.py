@@ -302,6 +302,13 @@ class ParameterStore:
         """Set several values at once, all or nothing (e.g. the 14 learned-gain entries)."""
         return self._set_many(values, allow_read_only=True)
 
+    def set_internal_if(self, name: str, value: float, expected: float) -> SetResult:
+        """``set_internal`` only if ``name`` still holds ``expected`` (compare and set,
+        under the store's lock): a writer that mirrors something into a parameter must not
+        overwrite a ground station's write it has not seen yet (its listener runs after the
+        store has taken the value, so a check before ``set_internal`` leaves a window)."""
+        return self._set_many({name: value}, allow_read_only=True, expected={name: expected})
+
     def _check(self, d: ParamDef, value: object, allow_read_only: bool) -> str:
         if d.read_only and not allow_read_only:
             return f"{d.name} is read-only"
@@ -315,13 +322,17 @@ class ParameterStore:
             return f"{d.name}: {value:g} is not an integer"
         return ""
 
-    def _set_many(self, values: dict[str, float], allow_read_only: bool) -> SetResult:
+    def _set_many(self, values: dict[str, float], allow_read_only: bool,
+                  expected: dict[str, float] | None = None) -> SetResult:
         first = next(iter(values), "")
-        for name in values:
+        for name in (*values, *(expected or ())):
             if name not in self._by_name:
                 return SetResult(False, float("nan"), f"unknown parameter {name!r}")
         with self._lock:
             current = self._values.get(first, float("nan"))
+            for name, value in (expected or {}).items():
+                if self._values[name] != value:
+                    return SetResult(False, current, f"{name} changed meanwhile")
             proposal = dict(self._values)
             for name, value in values.items():
                 d = self._by_name[name]

@@ -15,7 +15,10 @@ station's value before the plant has answered it:
   within ``CONFIRM_S`` (then it also says so), never merely because the parameter and
   the last report differ (that reverted a fresh write before the plant could answer);
 - a write is pending from before its request is sent, so the plant's answer to an earlier
-  move, shown meanwhile, cannot overwrite it.
+  move, shown meanwhile, cannot overwrite it;
+- the mirror writes only over the value it knows the parameter holds (compare and set in
+  the store), so a ground station's write that the store has taken and whose listener has
+  not run yet is not overwritten either.
 """
 
 from __future__ import annotations
@@ -49,7 +52,8 @@ class SimEtaBinding:
         self._own = threading.local()
         self._lock = threading.Lock()
         self._shown_deg: float | None = None  # the plant report last written
-        self._last_deg = float(params.get(PARAM))  # what the parameter said before a write
+        self._last_deg = float(params.get(PARAM))  # what the binding knows the store holds
+        self._seen = 0  # ground-station writes seen by on_param_change
         self._pending: tuple[float, float | None] | None = None  # (deg, deadline)
 
     # -- a ground station's write (any thread) -------------------------------------------
@@ -59,16 +63,19 @@ class SimEtaBinding:
         # Pending BEFORE the request: the plant's answer to an earlier move may be shown
         # by the service thread meanwhile, and must not overwrite this value (it did: the
         # parameter flipped back to the previous trim until the plant's answer came).
+        mine = (round(float(value), 3), None)  # deadline set by the next tick
         with self._lock:
             before = self._last_deg
-            self._pending = (round(float(value), 3), None)  # deadline set by the next tick
+            self._pending = mine
             self._last_deg = float(value)
+            self._seen += 1
         outcome = self._request_move(math.radians(float(value)))
         if not outcome.accepted:  # the service said why; show what the plant flies
             with self._lock:
+                if self._pending is not mine:
+                    return  # a newer write is pending: it speaks for the parameter now
                 self._pending = None
-                self._last_deg = before
-            if not self._show(force=True):  # no report yet: what it said before
+            if not self._show():  # no report yet: what it said before
                 self._write(before)
 
     # -- the plant's report (service thread) ---------------------------------------------
@@ -86,9 +93,9 @@ class SimEtaBinding:
         if late:
             self._emit(f"trim move to {pending[0]:g} deg not confirmed by the plant "
                        f"in {CONFIRM_S:g} s")
-            self._show(force=True)
+            self._show()
         elif reported is not None and reported != self._shown_deg:
-            self._show(force=False)
+            self._show()
 
     def _reported_deg(self) -> float | None:
         eta = self._plant_eta_rad()
@@ -96,25 +103,34 @@ class SimEtaBinding:
             return None
         return round(math.degrees(eta), 3)
 
-    def _show(self, force: bool) -> bool:
-        """Write the plant's reported trim; False if there is no report (or it waits)."""
+    def _show(self) -> bool:
+        """Write the plant's reported trim; False if there is no report, or a ground
+        station's value waits for the plant's answer (or has just been stored)."""
         reported = self._reported_deg()
-        if reported is None:
+        if reported is None or not self._write(reported):
             return False
-        with self._lock:
-            if not force and self._pending is not None:
-                return False  # a ground station's value waits for the plant's answer
-            self._shown_deg = reported
-        self._write(reported)
+        self._shown_deg = reported
         return True
 
-    def _write(self, value_deg: float) -> None:
+    def _write(self, value_deg: float) -> bool:
+        """Write ``value_deg`` unless a ground station's write waits for the plant or has
+        been stored and not yet seen by ``on_param_change``: the store compares and sets
+        under its own lock (``set_internal_if``), since the store takes a write before it
+        calls its listeners and a check made here beforehand would leave that window open
+        (a report shown in it read back over the fresh write until the plant confirmed)."""
         d = self._params.definition(PARAM)
-        value_deg = min(max(value_deg, d.minimum), d.maximum)
+        value_deg = float(min(max(value_deg, d.minimum), d.maximum))
+        with self._lock:
+            if self._pending is not None:
+                return False
+            expected, seen = self._last_deg, self._seen
         self._own.writing = True
         try:
-            self._params.set_internal(PARAM, value_deg)
+            ok = self._params.set_internal_if(PARAM, value_deg, expected).ok
         finally:
             self._own.writing = False
-        with self._lock:
-            self._last_deg = value_deg
+        if ok:
+            with self._lock:
+                if self._seen == seen:  # else a newer write's listener has spoken
+                    self._last_deg = value_deg
+        return ok

@@ -133,3 +133,44 @@ def test_the_answer_to_an_earlier_move_shown_during_a_new_request_does_not_rever
     plant.eta_rad = math.radians(7.0)
     binding.tick(3.0)
     assert params.get(PARAM) == 7.0 and plant.requests == pytest.approx([6.0, 7.0])
+
+
+def test_a_report_shown_between_the_stores_write_and_its_listener_does_not_overwrite_it():
+    # The window left at stop 19: the store takes a ground station's value, then calls its
+    # listeners; a new plant report shown in between (the ramp's end, 5.995 -> 6.000 deg)
+    # overwrote the fresh write, and the parameter read the old trim until the plant
+    # confirmed the new one. The mirror now compares and sets under the store's lock.
+    params, plant = ParameterStore(), Plant(5.995)
+    binding = SimEtaBinding(params, plant.request, lambda: plant.eta_rad)
+
+    def service_thread_meanwhile(name, value):  # runs before the binding's listener
+        if name == PARAM and value == 7.0:
+            plant.eta_rad = math.radians(6.0)
+            binding.tick(1.0)
+            assert params.get(PARAM) == 7.0  # not overwritten by the report
+
+    params.add_listener(service_thread_meanwhile)
+    params.add_listener(binding.on_param_change)
+    binding.tick(0.0)
+    assert params.get(PARAM) == 5.995
+    assert params.set(PARAM, 7.0).ok
+    assert params.get(PARAM) == 7.0 and plant.requests == pytest.approx([7.0])
+    binding.tick(2.0)  # the plant still says 6: the write stands
+    assert params.get(PARAM) == 7.0
+    plant.eta_rad = math.radians(7.0)
+    binding.tick(3.0)
+    assert params.get(PARAM) == 7.0
+    plant.eta_rad = math.radians(8.0)  # moved by something else: shown
+    binding.tick(4.0)
+    assert params.get(PARAM) == 8.0
+
+
+def test_compare_and_set_refuses_a_value_changed_meanwhile_and_keeps_the_store():
+    params = ParameterStore()
+    assert params.set(PARAM, 4.0).ok
+    r = params.set_internal_if(PARAM, 9.0, expected=3.0)
+    assert not r.ok and "changed meanwhile" in r.reason and params.get(PARAM) == 4.0
+    assert params.set_internal_if(PARAM, 9.0, expected=4.0).ok and params.get(PARAM) == 9.0
+    assert not params.set_internal_if("NO_SUCH", 1.0, expected=0.0).ok
+    assert not params.set_internal_if(PARAM, math.nan, expected=9.0).ok
+    assert params.get(PARAM) == 9.0
