@@ -65,7 +65,7 @@ def one_run(tmp: Path, scale: float, seed: int, algorithm: int = 1,
             K = _start_gain(2) if K is None else K
         rows = [r for r in list(obs.rows) if t0 <= r.time_ns * 1e-9 <= t1]
     refused = ack.result == mavutil.mavlink.MAV_RESULT_DENIED
-    reason = text.removeprefix("learning ").removeprefix("rejected: ")  # STATUSTEXT's 50
+    reason = text.removeprefix("learning ").removeprefix("rejected: ")  # its words, whole
     outcome = ("applied" if applied else f"{'refused' if refused else 'rejected'}: {reason}")
     # from the trim, over the whole run (steady waits, excitation, solve): an upper bound
     x_trim = trim_at(math.radians(eta_deg)).x

@@ -26,6 +26,8 @@ from pathlib import Path
 
 from pymavlink import mavutil
 
+from gcs_tools.protocol import text_of
+from gcs_tools.statustext import TextAssembler
 from hfa_bus import (
     AutopilotMode,
     AutopilotStatus,
@@ -149,7 +151,8 @@ class Gcs:
             raise AssertionError("no heartbeat from the autopilot")
         self.target = (self.m.target_system, self.m.target_component)
         self.texts: list[str] = []
-        """STATUSTEXTs seen while waiting for acks (the reasons of refusals)."""
+        """STATUSTEXTs seen while waiting for acks (the reasons of refusals), whole."""
+        self._assembler = TextAssembler()
 
     def command(self, command: int, *params: float, timeout_s: float = 5.0,
                 final: bool = True):
@@ -161,7 +164,7 @@ class Gcs:
             ack = self.m.recv_match(type=["COMMAND_ACK", "STATUSTEXT"], blocking=True,
                                     timeout=0.5)
             if ack is not None and ack.get_type() == "STATUSTEXT":
-                self.texts.append(ack.text)
+                self.keep_text(ack)
                 continue
             if ack is None or ack.command != command:
                 continue
@@ -178,7 +181,11 @@ class Gcs:
             msg = self.m.recv_match(type="STATUSTEXT", blocking=True,
                                     timeout=max(deadline - time.monotonic(), 0.01))
             if msg is not None:
-                self.texts.append(msg.text)
+                self.keep_text(msg)
+
+    def keep_text(self, msg) -> None:
+        """A long STATUSTEXT comes in chunks (MAVLink 2): keep the joined text."""
+        self.texts.extend(text_of(m.text) for m in self._assembler.feed(msg, time.monotonic()))
 
     def set_param(self, name: str, value: float, timeout_s: float = 5.0) -> float:
         """PARAM_SET; returns the value of the first PARAM_VALUE for ``name`` after it."""
@@ -201,7 +208,7 @@ class Gcs:
             if msg is None:
                 return
             if msg.get_type() == "STATUSTEXT":
-                self.texts.append(msg.text)
+                self.keep_text(msg)
 
     def _param_value(self, name: str, timeout_s: float) -> float:
         deadline = time.monotonic() + timeout_s

@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import os
 import time
+from collections import deque
 from collections.abc import Callable
 
 from gcs_tools.protocol import GCS_COMPONENT, mavlink
+from gcs_tools.statustext import TextAssembler
 
 GCS_HEARTBEAT_PERIOD_S = 1.0
 _NOT_A_VEHICLE = (mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER)
@@ -54,6 +56,8 @@ class Link:
         self.source_system = conn.mav.srcSystem
         self.source_component = conn.mav.srcComponent
         self._last_gcs_heartbeat_s = -1e9
+        self._texts = TextAssembler()  # a long STATUSTEXT comes in chunks: given whole
+        self._ready: deque = deque()
 
     def send(self, msg) -> None:
         """Send a message built from :data:`gcs_tools.protocol.mavlink` (our ids are stamped)."""
@@ -71,11 +75,15 @@ class Link:
     def recv(self, timeout_s: float):
         """The next message from the target system, or None after ``timeout_s`` seconds.
 
-        Keeps our 1 Hz GCS heartbeat going and tracks the vehicle's latest HEARTBEAT.
+        Keeps our 1 Hz GCS heartbeat going and tracks the vehicle's latest HEARTBEAT. A
+        chunked STATUSTEXT comes out as one message with the whole text, once its last
+        chunk is in.
         """
         deadline = self.clock() + max(0.0, timeout_s)
         while True:
             self._keepalive()
+            if self._ready:
+                return self._ready.popleft()
             left = deadline - self.clock()
             if left <= 0:
                 return None
@@ -91,7 +99,9 @@ class Link:
                 continue
             if is_vehicle_heartbeat(msg) and msg.get_srcComponent() == self.target_component:
                 self.heartbeat = msg
-            return msg
+            self._ready.extend(self._texts.feed(msg, self.clock()))
+            if self._ready:
+                return self._ready.popleft()
 
     def close(self) -> None:
         try:

@@ -30,6 +30,7 @@ from gcs_tools.protocol import (
     phase_name,
     text_of,
 )
+from gcs_tools.statustext import TextAssembler
 
 PROG = "hfa-gcs plot"
 KNOWN_NAMED_VALUES = {NV_SETPOINT, NV_TRACKING_ERROR, NV_LEARN_PHASE, NV_LEARN_PROGRESS,
@@ -78,6 +79,7 @@ def extract(records: list[tuple[float, object]]) -> FlightData:
     if not records:
         return d
     t0 = records[0][0]
+    texts = TextAssembler()  # a long STATUSTEXT is logged as its chunks
     for t_abs, msg in records:
         t = t_abs - t0
         d.duration_s = max(d.duration_s, t)
@@ -104,7 +106,8 @@ def extract(records: list[tuple[float, object]]) -> FlightData:
                 and msg.type not in (mavlink.MAV_TYPE_GCS,):
             d.autotune.add(t, 1.0 if msg.custom_mode == ARDUPLANE_MODES["AUTOTUNE"] else 0.0)
         elif kind == "STATUSTEXT":
-            d.events.append((t, text_of(msg.text).strip()))
+            d.events.extend((t, text_of(m.text).strip()) for m in texts.feed(msg, t))
+    d.events.extend((d.duration_s, text_of(m.text).strip()) for m in texts.flush())
     return d
 
 

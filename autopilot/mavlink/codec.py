@@ -14,6 +14,9 @@ MAVLink = mavlink.MAVLink
 MAVLinkMessage = mavlink.MAVLink_message
 
 STATUSTEXT_MAX_BYTES = 50
+STATUSTEXT_MAX_CHUNKS = 5
+"""A longer text goes out in MAVLink 2 chunks (STATUSTEXT ``id``, ``chunk_seq``), at most
+these many (250 bytes: every reason the autopilot gives fits)."""
 NAMED_VALUE_MAX_CHARS = 10
 PARAM_ID_MAX_CHARS = 16
 
@@ -67,14 +70,6 @@ def text_field(value: object) -> str:
     if isinstance(value, bytes | bytearray):
         value = bytes(value).split(b"\0", 1)[0].decode("ascii", "replace")
     return str(value).split("\0", 1)[0]
-
-
-def truncate_utf8(text: str, max_bytes: int) -> bytes:
-    """``text`` as UTF-8, cut to at most ``max_bytes`` without splitting a character."""
-    raw = text.encode("utf-8")
-    if len(raw) <= max_bytes:
-        return raw
-    return raw[:max_bytes].decode("utf-8", "ignore").encode("utf-8")
 
 
 def clamp_int(value: float, lo: int, hi: int, default: int = 0) -> int:

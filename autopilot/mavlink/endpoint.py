@@ -115,6 +115,7 @@ class MavlinkEndpoint:
         self._now_s = 0.0
         self._text_tokens = STATUSTEXT_BURST
         self._text_refill_s = 0.0
+        self._text_id = 1  # of the next chunked STATUSTEXT (1..65535)
         self.counters: dict[str, int] = {"rx_msgs": 0, "rx_errors": 0, "tx_frames": 0,
                                          "handler_errors": 0, "unsigned_refused": 0,
                                          "vehicle_errors": 0, "texts_dropped": 0}
@@ -264,16 +265,22 @@ class MavlinkEndpoint:
             self._send_link(lk, msg)
 
     def statustext(self, severity: int, text: str) -> None:
-        """STATUSTEXT to all links, within a token bucket of 10 per second (burst 30)."""
+        """STATUSTEXT to all links, within a token bucket of 10 messages per second (burst
+        30). A text longer than 50 bytes goes out whole in chunks (``telemetry.statustexts``),
+        one token each, or not at all (dropped and counted)."""
         now = self._now_s
         self._text_tokens = min(STATUSTEXT_BURST, self._text_tokens
                                 + max(0.0, now - self._text_refill_s) * STATUSTEXT_PER_S)
         self._text_refill_s = now
-        if self._text_tokens < 1.0:
+        msgs = telemetry.statustexts(severity, text, self._text_id)
+        if self._text_tokens < len(msgs):
             self.counters["texts_dropped"] += 1
             return
-        self._text_tokens -= 1.0
-        self.broadcast(telemetry.statustext(severity, text))
+        self._text_tokens -= len(msgs)
+        if len(msgs) > 1:  # the id is spent; 0 means "not chunked"
+            self._text_id = self._text_id % 0xFFFF + 1
+        for msg in msgs:
+            self.broadcast(msg)
 
     # --- internals -----------------------------------------------------------------------
     def _send_link(self, lk: _Link, msg) -> None:

@@ -15,10 +15,10 @@ from dataclasses import dataclass
 from autopilot.mavlink.codec import (
     NAMED_VALUE_MAX_CHARS,
     STATUSTEXT_MAX_BYTES,
+    STATUSTEXT_MAX_CHUNKS,
     clamp_int,
     finite,
     mavlink,
-    truncate_utf8,
 )
 from autopilot.mavlink.personality import Personality
 from autopilot.mavlink.vehicle import VehicleSnapshot
@@ -203,8 +203,23 @@ def named_values(ctx: TelemetryContext) -> list[mavlink.MAVLink_message]:
             for (name, _), v in zip(NAMED_VALUES, values, strict=True)]
 
 
-def statustext(severity: int, text: str) -> mavlink.MAVLink_message:
-    """STATUSTEXT cut to 50 bytes; ASCII only (pymavlink and most GCSs decode it as ASCII)."""
-    ascii_text = text.encode("ascii", "replace").decode("ascii")
-    return mavlink.MAVLink_statustext_message(
-        severity, truncate_utf8(ascii_text, STATUSTEXT_MAX_BYTES))
+def statustexts(severity: int, text: str, text_id: int) -> list[mavlink.MAVLink_message]:
+    """``text`` as STATUSTEXT: one message (``id`` 0) when it fits in 50 bytes, else
+    MAVLink 2 chunks of 50 bytes sharing ``text_id`` (1..65535) with ``chunk_seq`` 0, 1,
+    ..., at most ``STATUSTEXT_MAX_CHUNKS`` (cut beyond). The receiver knows the last chunk
+    by the NUL that ends its text; a last chunk of exactly 50 bytes has none, so an empty
+    chunk follows it. QGroundControl and MAVSDK join the chunks; a client that ignores the
+    two fields (or a MAVLink 1 link, which drops them) shows the text's first 50 bytes
+    first, as before, then the rest. ASCII only (pymavlink and most GCSs decode it so)."""
+    data = text.encode("ascii", "replace")
+    if len(data) <= STATUSTEXT_MAX_BYTES:
+        return [mavlink.MAVLink_statustext_message(severity, data)]
+    if not 0 < text_id <= 0xFFFF:
+        raise ValueError(f"STATUSTEXT id {text_id} outside 1..65535")
+    data = data[:STATUSTEXT_MAX_BYTES * STATUSTEXT_MAX_CHUNKS]
+    parts = [data[i:i + STATUSTEXT_MAX_BYTES]
+             for i in range(0, len(data), STATUSTEXT_MAX_BYTES)]
+    if len(parts[-1]) == STATUSTEXT_MAX_BYTES:
+        parts.append(b"")
+    return [mavlink.MAVLink_statustext_message(severity, part, id=text_id, chunk_seq=seq)
+            for seq, part in enumerate(parts)]

@@ -26,8 +26,11 @@ def _wait_text(gcs: Gcs, needle: str, timeout_s: float) -> float:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         msg = gcs.m.recv_match(type="STATUSTEXT", blocking=True, timeout=0.1)
-        if msg is not None and needle in msg.text:
-            return time.monotonic()
+        if msg is not None:
+            gcs.keep_text(msg)  # a long text comes in chunks: joined
+            if any(needle in t for t in gcs.texts):
+                gcs.texts.clear()
+                return time.monotonic()
     raise AssertionError(f"no STATUSTEXT with {needle!r} in {timeout_s} s")
 
 

@@ -141,17 +141,41 @@ def test_mode_change_shows_in_heartbeat_and_statustext(world):
     assert any(m.text == "Mode MANUAL" for m in of_type(msgs, "STATUSTEXT"))
 
 
-def test_statustext_is_ascii_and_cut_to_50_bytes():
-    msg = telemetry.statustext(mavlink.MAV_SEVERITY_INFO, "é" * 60)
-    assert msg.text == "?" * 50
+def test_statustext_is_ascii_and_one_message_up_to_50_bytes():
+    (msg,) = telemetry.statustexts(mavlink.MAV_SEVERITY_INFO, "é" * 50, 9)
+    assert msg.text == "?" * 50 and msg.id == 0 and msg.chunk_seq == 0
 
 
-def test_announced_text_goes_to_every_link(world):
+@pytest.mark.parametrize(("n", "chunks"), [(51, 2), (100, 3), (249, 5), (250, 6), (900, 6)])
+def test_a_longer_statustext_goes_in_chunks_that_join_into_it(n, chunks):
+    text = "".join(chr(ord("a") + i % 26) for i in range(n))
+    msgs = telemetry.statustexts(mavlink.MAV_SEVERITY_WARNING, text, 65535)
+    assert len(msgs) == chunks
+    assert [m.chunk_seq for m in msgs] == list(range(chunks))
+    assert {m.id for m in msgs} == {65535}
+    assert all(len(m.text) == 50 for m in msgs[:-1]) and len(msgs[-1].text) < 50
+    assert "".join(m.text for m in msgs) == text[:250]
+    with pytest.raises(ValueError):
+        telemetry.statustexts(mavlink.MAV_SEVERITY_WARNING, text, 0)
+
+
+def test_announced_text_goes_to_every_link_whole_in_chunks(world):
     world.ep.announce("x" * 80, mavlink.MAV_SEVERITY_WARNING)
+    world.ep.announce("y" * 60, mavlink.MAV_SEVERITY_WARNING)
     out = world.ep.tick(0.0)
     for client in (world.gcs, world.api):
-        (st,) = of_type(client.decode(out), "STATUSTEXT")
-        assert st.text == "x" * 50 and st.severity == mavlink.MAV_SEVERITY_WARNING
+        sts = of_type(client.decode(out), "STATUSTEXT")
+        assert [(st.text, st.id, st.chunk_seq) for st in sts] == [
+            ("x" * 50, 1, 0), ("x" * 30, 1, 1), ("y" * 50, 2, 0), ("y" * 10, 2, 1)]
+        assert {st.severity for st in sts} == {mavlink.MAV_SEVERITY_WARNING}
+
+
+def test_a_flood_of_long_texts_is_held_to_the_budget_and_never_sent_in_part(world):
+    for i in range(40):
+        world.ep.announce(f"{i:02d}" + "z" * 118, mavlink.MAV_SEVERITY_WARNING)  # 3 chunks
+    sts = of_type(world.gcs.decode(world.ep.tick(0.0)), "STATUSTEXT")
+    assert len(sts) == 30 and world.ep.counters["texts_dropped"] == 30  # 10 of 40 sent
+    assert [st.chunk_seq for st in sts] == [0, 1, 2] * 10
 
 
 def test_snapshot_failure_keeps_heartbeating():
