@@ -30,7 +30,8 @@ Integration (how the autopilot service plugs in)
        stop_learning() -> Outcome
 
    Outcome is ``Outcome.ok()``, ``Outcome.denied(reason)`` or ``Outcome.busy(reason)``
-   (-> MAV_RESULT_ACCEPTED / DENIED / TEMPORARILY_REJECTED; the reason goes out as STATUSTEXT).
+   (-> MAV_RESULT_ACCEPTED / DENIED / TEMPORARILY_REJECTED; the reason goes out as STATUSTEXT,
+   whole: past 50 bytes in MAVLink 2 chunks, ``telemetry.statustexts``).
    A learning run ends when ``learning_phase`` leaves WAITING_STEADY/EXCITING/SOLVING: APPLIED
    gives the MAV_CMD_USER_1 requester ACCEPTED, REJECTED or IDLE gives FAILED.
    If the core has no lock of its own, wrap it: ``ThreadSafeVehicle(core)``.
