@@ -20,7 +20,13 @@ from pathlib import Path
 import numpy as np
 from pymavlink import mavutil
 
-from autopilot.baseline import DesignModelData, LinearModel, cost_gap
+from autopilot.baseline import (
+    DesignModelData,
+    LinearModel,
+    cost_gap,
+    load_design_model,
+    with_model,
+)
 from autopilot.core import ControlSettings
 from autopilot.parameters import N_AUG_STATES, N_INPUTS, ParameterStore, gain_name
 from autopilot.settings import control_settings
@@ -58,6 +64,7 @@ class Judge:
         values["IRL_ALGO"] = algorithm
         self.settings: ControlSettings = control_settings(values)
         self._models: dict[float, DesignModelData] = {}
+        self._start: np.ndarray | None = None
 
     def model(self, eta_deg: float) -> DesignModelData:
         key = round(float(eta_deg), 6)
@@ -70,6 +77,13 @@ class Judge:
 
     def gap(self, K, eta_deg: float) -> float:
         return float(cost_gap(self.model(eta_deg), np.asarray(K, float), self.settings))
+
+    def start_gain(self) -> np.ndarray:
+        """The gain a fresh autopilot of this algorithm flies (its packaged 5 deg model's
+        factory gain), computed once."""
+        if self._start is None:
+            self._start = with_model(self.settings, load_design_model()).start_gain()[0]
+        return self._start
 
 
 def read_gain(gcs: Gcs) -> np.ndarray:
@@ -139,9 +153,12 @@ def move_trim(gcs: Gcs, obs: Observer, eta_deg: float, timeout_s: float = 300.0)
     gcs.texts.clear()
     gcs.set_param("SIM_ETA_DEG", eta_deg)
     try:
-        wait_for(lambda: obs.plant is not None
-                 and abs(math.degrees(obs.plant.eta0_rad) - eta_deg) < 1e-6,
-                 timeout_s, f"the plant at the {eta_deg} deg trim")
+        def there() -> bool:
+            gcs.poll_texts()  # what the autopilot says meanwhile, for the post-mortem
+            return (obs.plant is not None
+                    and abs(math.degrees(obs.plant.eta0_rad) - eta_deg) < 1e-6)
+
+        wait_for(there, timeout_s, f"the plant at the {eta_deg} deg trim")
     except AssertionError as exc:  # what the autopilot said about it, for the post-mortem
         raise AssertionError(f"{exc}; autopilot said: {list(gcs.texts)}") from None
 

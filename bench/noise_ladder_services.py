@@ -17,7 +17,6 @@ import math
 import tempfile
 from pathlib import Path
 
-import numpy as np
 from pymavlink import mavutil
 
 from bench.campaigns import Judge, learn, read_gain, stored_gain
@@ -28,16 +27,6 @@ from plant_sim.trim import trim_at
 
 INSTANCE = 125  # no port shared with the tests' or the other benches' (mavlink/links.py)
 ETA_DEG = 5.0
-
-
-def _start_gain(algorithm: int) -> np.ndarray:
-    from autopilot.baseline import load_design_model, with_model
-    from autopilot.parameters import ParameterStore
-    from autopilot.settings import control_settings
-
-    values = ParameterStore().values()
-    values["IRL_ALGO"] = algorithm
-    return with_model(control_settings(values), load_design_model()).start_gain()[0]
 
 
 def one_run(tmp: Path, scale: float, seed: int, algorithm: int = 1,
@@ -59,10 +48,10 @@ def one_run(tmp: Path, scale: float, seed: int, algorithm: int = 1,
         t1 = obs.sim_time()
         applied = ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED
         if algorithm == 1:
-            K = read_gain(gcs) if gcs.get_param("IRL_K_VALID") else _start_gain(1)
+            K = read_gain(gcs) if gcs.get_param("IRL_K_VALID") else judge.start_gain()
         else:
             K = stored_gain(state)
-            K = _start_gain(2) if K is None else K
+            K = judge.start_gain() if K is None else K
         rows = [r for r in list(obs.rows) if t0 <= r.time_ns * 1e-9 <= t1]
     refused = ack.result == mavutil.mavlink.MAV_RESULT_DENIED
     reason = text.removeprefix("learning ").removeprefix("rejected: ")  # its words, whole

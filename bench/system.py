@@ -183,6 +183,15 @@ class Gcs:
             if msg is not None:
                 self.keep_text(msg)
 
+    def poll_texts(self) -> None:
+        """Keep the STATUSTEXTs already received (non-blocking; other messages read on the
+        way are dropped, as ``recv_match`` does)."""
+        for _ in range(10_000):  # bounded: what is buffered, not what keeps arriving
+            msg = self.m.recv_match(type="STATUSTEXT", blocking=False)
+            if msg is None:
+                return
+            self.keep_text(msg)
+
     def keep_text(self, msg) -> None:
         """A long STATUSTEXT comes in chunks (MAVLink 2): keep the joined text."""
         self.texts.extend(text_of(m.text) for m in self._assembler.feed(msg, time.monotonic()))

@@ -24,9 +24,7 @@ import numpy as np
 import pytest
 from pymavlink import mavutil
 
-from autopilot.baseline import factory_gain, load_design_model, with_model
-from autopilot.parameters import ParameterStore
-from autopilot.settings import control_settings
+from autopilot.baseline import factory_gain, load_design_model
 from bench.campaigns import Judge, continuation, learn, read_gain, repeated_learning, summary
 from bench.system import flying_system
 from hfa_bus.units import FT_TO_M
@@ -62,9 +60,7 @@ def test_fifty_runs_in_a_row_from_the_gain_in_use_stay_at_the_riccati_gain(tmp_p
 
 @pytest.mark.long
 def test_twenty_algorithm2_runs_in_a_row_stay_within_1e3(tmp_path):
-    values = ParameterStore().values()
-    values["IRL_ALGO"] = 2
-    K_start, _ = with_model(control_settings(values), load_design_model()).start_gain()
+    K_start = Judge(algorithm=2).start_gain()
     state = tmp_path / "state"
     with flying_system(tmp_path, state, INSTANCE_A2,
                        plant_args=(*LOCKSTEP, "--measurement", "output"),
