@@ -33,9 +33,13 @@ from .bus_fuzz import malformed
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(420)]
 INSTANCE = 182  # no port shared with any other test instance (N+1, N+10, N+11, N+29/30/40)
-N = 100_000
-MAX_RATE_HZ = 20_000.0
-"""The fuzzer's pace, all keys together (800,000 payloads: 40 s)."""
+N = 50_000
+MAX_RATE_HZ = 10_000.0
+"""The fuzzer's pace, all keys together (400,000 payloads: 40 s). At 20,000/s (in bursts of
+1000) CI once saw the plant's watchdog trip mid-fuzz: the fuzzer, the consumer and both
+services' decoders starved the autopilot's loop of the two cores."""
+PACE_EVERY = 100
+"""Payloads between two looks at the clock (bursts of 1000 flooded the decoders)."""
 KEYS = Keys("vfa1")
 SUMMARY = re.compile(r"bus payloads (\S+): (\d+) accepted, (\d+) rejected")
 
@@ -91,7 +95,7 @@ def test_malformed_payloads_on_every_key_are_counted_dropped_and_change_nothing(
             for p in ps:
                 put(p)
                 sent += 1
-                if sent % 1000 == 0:
+                if sent % PACE_EVERY == 0:
                     ahead = t0 + sent / MAX_RATE_HZ - time.monotonic()
                     if ahead > 0:
                         time.sleep(ahead)
