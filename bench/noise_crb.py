@@ -27,8 +27,10 @@ pessimistic. The cost gap of a model estimate is that of its LQR-PI gain
 90th percentile say what an efficient estimator would reach: the issue's bar "every applied
 gain within 1e-3, at most one rejection in 10" needs the 90th percentile under it.
 
-``python -m bench.noise_crb --scale 0.01 0.1 --rms 1e-3 2e-3 --window 120 600``
-(about 10 s per 120 s of window).
+``--antithetic``: the bound for the odd part of two windows flown with mirrored excitations
+(``autopilot.learning.output_error``): the trim and the offsets cancel there and the noise
+variance halves. ``python -m bench.noise_crb --scale 0.01 0.1 --rms 1e-3 2e-3 --window 120
+600`` (about 10 s per 120 s of window).
 """
 
 from __future__ import annotations
@@ -155,8 +157,11 @@ def gap_draws(model, settings, cov: np.ndarray, rows=DYNAMIC_ROWS, draws: int = 
     return np.sort(np.array(out))
 
 
-def bound(scale: float, rms: float, window_s: float, seed: int = 0, draws: int = 40) -> dict:
-    """One cell: the cost gaps an efficient estimator would reach, and the excursions."""
+def bound(scale: float, rms: float, window_s: float, seed: int = 0, draws: int = 40,
+          antithetic: bool = False) -> dict:
+    """One cell: the cost gaps an efficient estimator would reach, and the excursions.
+    ``antithetic``: from the odd part of two mirrored windows of ``window_s`` each (the
+    trim and the offsets cancel: not estimated; the noise variance halves)."""
     model = load_design_model()
     values = ParameterStore().values()
     settings = with_model(control_settings(values), model)
@@ -170,6 +175,9 @@ def bound(scale: float, rms: float, window_s: float, seed: int = 0, draws: int =
     xu = closed_loop_inputs(c.A, c.B, c.C, K, w.reshape(len(t), m), h)
     slots, std = measured_channels(TYPICAL.scaled(scale))
     F = fisher_information(c.A, xu, h, slots, std)
+    if antithetic:
+        n_keep = len(DYNAMIC_ROWS) * xu.shape[1] + c.A.shape[0]  # theta and x0
+        F = 2.0 * F[:n_keep, :n_keep]
     p = len(DYNAMIC_ROWS) * xu.shape[1]
     gaps = gap_draws(model, settings, theta_covariance(F, p), draws=draws, seed=seed + 1)
     return dict(median=float(np.median(gaps)), p90=float(gaps[int(0.9 * len(gaps))]),
@@ -184,6 +192,8 @@ def main(argv=None) -> int:
     ap.add_argument("--rms", type=float, nargs="+", default=[1e-3, 2e-3])
     ap.add_argument("--window", type=float, nargs="+", default=[120.0])
     ap.add_argument("--draws", type=int, default=40)
+    ap.add_argument("--antithetic", action="store_true",
+                    help="the odd part of two mirrored windows of --window each")
     a = ap.parse_args(argv)
     if not all(s > 0 and math.isfinite(s) for s in a.scale):
         ap.error("--scale: each must be a positive number (the typical set's factor)")
@@ -199,7 +209,7 @@ def main(argv=None) -> int:
     for scale in a.scale:
         for rms in a.rms:
             for window in a.window:
-                r = bound(scale, rms, window, draws=a.draws)
+                r = bound(scale, rms, window, draws=a.draws, antithetic=a.antithetic)
                 print(f"| typical x {scale:g} | {rms:g} | {window:g} | {r['median']:.2g} "
                       f"| {r['p90']:.2g} | {r['dv_m_s']:.4f}, {r['deta_deg']:.3f} |", flush=True)
     return 0

@@ -49,15 +49,20 @@ WEAK_HOP_S = 0.05
 
 
 def record(scale: float, seed: int, rms: float, window_s: float,
-           plant_model: PlantModel = PlantModel.LINEAR) -> dict | None:
+           plant_model: PlantModel = PlantModel.LINEAR, sign: float = 1.0,
+           excitation=None) -> dict | None:
     """One learning window through the core: its data, the panels (sub-samples of z and v
-    per control step) and the excitation that drove each panel; None if it did not run."""
+    per control step) and the excitation that drove each panel; None if it did not run.
+    ``sign`` -1 flies the excitation mirrored (``excitation``: another window's, to mirror
+    it; the record's ``excitation`` is the one flown before the sign)."""
     core, plant, settings, model, _ = noise_ladder.steady_vehicle(
         scale, seed, 1, {"EXC_RMS": rms, "IRL_WINDOW": window_s, "IRL_SVF_W": SVF_DEFAULT_RAD_S},
         plant_model)
     if not core.start_learning().accepted:
         return None
     ep = core.episode
+    if excitation is not None:
+        ep.excitation = excitation
     events: list = []
     add_step, exploration = ep.acc.add_step, ep.exploration
 
@@ -66,7 +71,7 @@ def record(scale: float, seed: int, rms: float, window_s: float,
         return add_step(step, Z, v, h)
 
     def recording_exploration(t):
-        w = exploration(t)
+        w = sign * exploration(t)
         events.append(("w", w))
         return w
 
@@ -87,7 +92,18 @@ def record(scale: float, seed: int, rms: float, window_s: float,
     data, Q, R, K = job
     return dict(data=data, Q=Q, R=R, K=K, panels=panels, model=model, settings=settings,
                 v0_ft_s=float(plant.sim.x[0]), lam=SVF_DEFAULT_RAD_S,
-                steps_per_interval=ep.settings.steps_per_interval)
+                steps_per_interval=ep.settings.steps_per_interval, excitation=ep.excitation)
+
+
+def odd_part(plus: dict, minus: dict) -> dict:
+    """The odd part ``(d(+w) - d(-w)) / 2`` of two windows flown from the same steady
+    flight with mirrored excitations: the plant's even-order response (its quadratic terms,
+    the trim's shift) cancels, the linear response stays; the noise of the two adds."""
+    out = dict(plus)
+    out["panels"] = [(s, (Zp - Zm) / 2, (Vp - Vm) / 2, h, (wp - wm) / 2)
+                     for (s, Zp, Vp, h, wp), (_, Zm, Vm, _, wm)
+                     in zip(plus["panels"], minus["panels"], strict=True)]
+    return out
 
 
 def instrument_panels(rec: dict) -> list:
@@ -258,6 +274,27 @@ def table(scales, rms_values, seeds, window_s: float = 120.0,
                 yield head + " | ".join(cells) + " |"
 
 
+def antithetic_table(scale: float, rms_values, seeds, window_s: float = 62.4,
+                     plant_model: PlantModel = PlantModel.NONLINEAR):
+    """Markdown rows: the fitted model's gap from +w, from -w, and from their odd part."""
+    yield "| sensors | excitation rms (rad/s) | seed | fitted model +w | -w | odd part |"
+    yield "| --- | --- | --- | --- | --- | --- |"
+    sensors = "ideal" if scale == 0 else f"typical x {scale:g}"
+    for rms in rms_values:
+        for seed in seeds:
+            plus = record(scale, seed, rms, window_s, plant_model)
+            minus = None if plus is None else record(scale, seed, rms, window_s, plant_model,
+                                                     -1.0, plus["excitation"])
+            if minus is None:
+                yield f"| {sensors} | {rms:g} | {seed} | did not start | | |"
+                continue
+            inst = instrument_panels(plus)
+            gaps = [_gap(r, solve_model_iv(r, inst)[2]) for r in
+                    (plus, minus, odd_part(plus, minus))]
+            yield f"| {sensors} | {rms:g} | {seed} | " + " | ".join(
+                f"{g:.2g}" for g in gaps) + " |"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.noise_limits", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -268,6 +305,8 @@ def main(argv=None) -> int:
     ap.add_argument("--plant", choices=("linear", "nonlinear"), default="linear")
     ap.add_argument("--sensitivity", action="store_true",
                     help="only print how exactly the model must be known")
+    ap.add_argument("--antithetic", action="store_true",
+                    help="the fitted model from +w, -w and their odd part (first --scale)")
     a = ap.parse_args(argv)
     if a.sensitivity:
         print("\n".join(_sensitivity_lines()))
@@ -275,6 +314,10 @@ def main(argv=None) -> int:
     plant_model = PlantModel.LINEAR if a.plant == "linear" else PlantModel.NONLINEAR
     if a.seeds < 1 or not 1.0 <= a.window <= 240.0:
         ap.error("need --seeds >= 1 and 1 <= --window <= 240")
+    if a.antithetic:
+        for line in antithetic_table(a.scale[0], a.rms, range(a.seeds), a.window, plant_model):
+            print(line, flush=True)
+        return 0
     for line in table(a.scale, a.rms, range(a.seeds), a.window, plant_model):
         print(line, flush=True)
     return 0

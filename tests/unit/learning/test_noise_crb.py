@@ -76,3 +76,9 @@ def test_the_cli_refuses_bad_input_with_exit_2(argv, capsys):
     with pytest.raises(SystemExit) as exc:
         noise_crb.main(argv)
     assert exc.value.code == 2 and "error" in capsys.readouterr().err
+
+
+def test_the_antithetic_bound_is_below_the_single_windows():
+    one = noise_crb.bound(0.01, 1e-3, 20.0, draws=10)
+    pair = noise_crb.bound(0.01, 1e-3, 20.0, draws=10, antithetic=True)
+    assert pair["median"] < one["median"]
