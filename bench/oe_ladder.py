@@ -122,9 +122,11 @@ def predicted_gap_p90(fit, model, settings, draws: int = 30, seed: int = 0) -> f
 
 
 def one_seed(scale: float, seed: int, rms: float, window_s: float, gap_s: float,
-             start_error: float, judge: Judge) -> dict:
+             start_error: float, judge: Judge,
+             plant_model: PlantModel = PlantModel.NONLINEAR) -> dict:
+    """One flight, its fit and the fit's gain judged (module docstring)."""
     t0 = time.monotonic()
-    d = fly_pair(scale, seed, rms, window_s, gap_s)
+    d = fly_pair(scale, seed, rms, window_s, gap_s, plant_model)
     y, u = odd_part(*d["plus"], *d["minus"])
     _, std = measured_channels(TYPICAL.scaled(scale if scale > 0 else 0.01))
     c = d["model"].control
