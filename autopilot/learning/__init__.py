@@ -37,6 +37,11 @@ Algorithm 2's initial gain ``K_bar0`` must stabilize too: a previously learned `
 integral-only gain on the ``e`` entry (model-free, but its slow loop gives poorly conditioned
 data), or ``K0 @ M_bar`` from a model.
 
+Noisy sensors (issue 15; not flown by the services yet): :mod:`.output_error` fits
+``x' = A x + B u`` by output error to the odd part of two windows flown with mirrored
+excitations (the README's "Noisy sensors": near the Cramer-Rao bound where the paper's
+identity is lost in the noise).
+
 Model-based pieces (baseline mode, tests, displays): :func:`augment`, :func:`lqr_pi`,
 :func:`kleinman`, :func:`closed_loop_cost`, :func:`relative_cost_gap`,
 :func:`parameterization_matrices` (M_u, M_y, M_bar), :func:`model_cost` (the paper's Q_bar).
