@@ -136,22 +136,21 @@ def theta_covariance(F: np.ndarray, p: int) -> np.ndarray:
     return 0.5 * (cov + cov.T)
 
 
-def gap_draws(model, settings, cov: np.ndarray, rows=DYNAMIC_ROWS, draws: int = 40,
+def gap_draws(A, B, C, L: np.ndarray, Q, R, gap_of, rows=DYNAMIC_ROWS, draws: int = 40,
               seed: int = 1) -> np.ndarray:
-    """Cost gaps of the LQR-PI gains of models drawn from ``N(true, cov)`` (sorted)."""
-    c = model.control
-    Q, R = np.diag(settings.q_diag), np.diag(settings.r_diag)
-    AB = np.hstack([c.A, c.B])
-    n = c.A.shape[0]
-    L = np.linalg.cholesky(cov + 1e-30 * np.eye(len(cov)))
+    """``gap_of(K)`` for the LQR-PI gains ``K`` of models ``[A B]`` moved on ``rows`` by
+    ``L z`` (``z`` standard normal, seeded; ``L L^T`` the covariance), sorted; ``inf`` where
+    a draw has no gain."""
+    AB = np.hstack([A, B])
+    n = A.shape[0]
     rng = np.random.default_rng(seed)
     out = []
     for _ in range(draws):
         M = AB.copy()
-        M[list(rows)] += (L @ rng.standard_normal(len(cov))).reshape(len(rows), -1)
+        M[list(rows)] += (L @ rng.standard_normal(L.shape[1])).reshape(len(rows), -1)
         try:
-            K, _ = lqr_pi(augment(M[:, :n], M[:, n:], c.C), Q, R)
-            out.append(float(cost_gap(model, K, settings)))
+            K, _ = lqr_pi(augment(M[:, :n], M[:, n:], C), Q, R)
+            out.append(float(gap_of(K)))
         except (ValueError, np.linalg.LinAlgError):
             out.append(math.inf)
     return np.sort(np.array(out))
@@ -179,7 +178,10 @@ def bound(scale: float, rms: float, window_s: float, seed: int = 0, draws: int =
         n_keep = len(DYNAMIC_ROWS) * xu.shape[1] + c.A.shape[0]  # theta and x0
         F = 2.0 * F[:n_keep, :n_keep]
     p = len(DYNAMIC_ROWS) * xu.shape[1]
-    gaps = gap_draws(model, settings, theta_covariance(F, p), draws=draws, seed=seed + 1)
+    cov = theta_covariance(F, p)
+    gaps = gap_draws(c.A, c.B, c.C, np.linalg.cholesky(cov + 1e-30 * np.eye(p)),
+                     np.diag(settings.q_diag), np.diag(settings.r_diag),
+                     lambda K: cost_gap(model, K, settings), draws=draws, seed=seed + 1)
     return dict(median=float(np.median(gaps)), p90=float(gaps[int(0.9 * len(gaps))]),
                 dv_m_s=float(np.max(np.abs(xu[:, 0])) * STATE_TO_SI[0]),
                 deta_deg=float(np.degrees(np.max(np.abs(xu[:, 5])))))

@@ -29,11 +29,11 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from autopilot.learning.augmented import augment, lqr_pi  # noqa: E402
+from autopilot.learning.augmented import augment, lqr_pi, relative_cost_gap  # noqa: E402
 from autopilot.learning.output_error import fit_output_error, odd_part  # noqa: E402
 from bench import noise_ladder, offline  # noqa: E402
 from bench.campaigns import Judge  # noqa: E402
-from bench.noise_crb import DYNAMIC_ROWS, measured_channels  # noqa: E402
+from bench.noise_crb import DYNAMIC_ROWS, gap_draws, measured_channels  # noqa: E402
 from hfa_bus import AutopilotMode, PlantModel  # noqa: E402
 from plant_sim.boundary import STATE_TO_SI  # noqa: E402
 from plant_sim.linearize import DESIGN_INPUT_IDX  # noqa: E402
@@ -95,30 +95,15 @@ def fly_pair(scale: float, seed: int, rms: float, window_s: float, gap_s: float,
 def predicted_gap_p90(fit, model, settings, draws: int = 30, seed: int = 0) -> float:
     """The 90th percentile of the cost gap, on the FITTED model, of the LQR-PI gains of
     models drawn from the fit's covariance: how far the data leave the gain uncertain."""
-    from autopilot.learning.augmented import relative_cost_gap
-
-    c = model.control
-    Q, R = np.diag(settings.q_diag), np.diag(settings.r_diag)
-    n = c.A.shape[0]
-    rows = list(DYNAMIC_ROWS)
     cov = fit.covariance
     if not np.all(np.isfinite(cov)):
         return math.inf
     w, V = np.linalg.eigh(cov)
-    L = V * np.sqrt(np.clip(w, 0.0, None))
-    rng = np.random.default_rng(seed)
-    fitted = augment(fit.A, fit.B, c.C)
-    AB = np.hstack([fit.A, fit.B])
-    gaps = []
-    for _ in range(draws):
-        M = AB.copy()
-        M[rows] += (L @ rng.standard_normal(len(cov))).reshape(len(rows), -1)
-        try:
-            K, _ = lqr_pi(augment(M[:, :n], M[:, n:], c.C), Q, R)
-            gaps.append(relative_cost_gap(fitted, K, Q, R))
-        except (ValueError, np.linalg.LinAlgError):
-            gaps.append(math.inf)
-    return float(np.sort(gaps)[int(0.9 * draws)])
+    Q, R = np.diag(settings.q_diag), np.diag(settings.r_diag)
+    fitted = augment(fit.A, fit.B, model.control.C)
+    gaps = gap_draws(fit.A, fit.B, model.control.C, V * np.sqrt(np.clip(w, 0.0, None)), Q, R,
+                     lambda K: relative_cost_gap(fitted, K, Q, R), draws=draws, seed=seed)
+    return float(gaps[int(0.9 * draws)])
 
 
 def one_seed(scale: float, seed: int, rms: float, window_s: float, gap_s: float,
