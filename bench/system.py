@@ -43,6 +43,9 @@ from hfa_bus.units import M_TO_FT
 REPO = Path(__file__).resolve().parents[1]
 TEXT_AFTER_ACK_S = 0.3
 """A refusal's STATUSTEXT follows its COMMAND_ACK: how long to listen for it."""
+RESEND_S = 1.0
+"""A command not acked in this long is sent again (MAVSDK: 0.5 s; the autopilot's dedup
+window is 1.5 s)."""
 
 
 def free_tcp_port() -> int:
@@ -156,18 +159,32 @@ class Gcs:
 
     def command(self, command: int, *params: float, timeout_s: float = 5.0,
                 final: bool = True):
-        """COMMAND_LONG; returns the final COMMAND_ACK (IN_PROGRESS acks are skipped)."""
+        """COMMAND_LONG; returns the final COMMAND_ACK (IN_PROGRESS acks are skipped).
+
+        What is already buffered is read first (STATUSTEXTs kept): a socket left unread while
+        a test waits on the bus fills with telemetry, and the kernel drops the ack that comes
+        into a full buffer. The command is sent again every :data:`RESEND_S` until an ack of it
+        comes, as MAVSDK does; the autopilot answers a repeat within its dedup window with the
+        stored reply (a learn run with IN_PROGRESS) and does not execute it twice.
+        """
         p = list(params) + [0.0] * (7 - len(params))
+        self._drain()
         self.m.mav.command_long_send(*self.target, command, 0, *p)
-        deadline = time.monotonic() + timeout_s
+        acked = False
+        sent_s = time.monotonic()
+        deadline = sent_s + timeout_s
         while time.monotonic() < deadline:
+            if not acked and time.monotonic() - sent_s >= RESEND_S:
+                self.m.mav.command_long_send(*self.target, command, 1, *p)
+                sent_s = time.monotonic()
             ack = self.m.recv_match(type=["COMMAND_ACK", "STATUSTEXT"], blocking=True,
-                                    timeout=0.5)
+                                    timeout=0.2)
             if ack is not None and ack.get_type() == "STATUSTEXT":
                 self.keep_text(ack)
                 continue
             if ack is None or ack.command != command:
                 continue
+            acked = True
             if final and ack.result == mavutil.mavlink.MAV_RESULT_IN_PROGRESS:
                 continue
             if ack.result != mavutil.mavlink.MAV_RESULT_ACCEPTED:
@@ -186,11 +203,17 @@ class Gcs:
     def poll_texts(self) -> None:
         """Keep the STATUSTEXTs already received (non-blocking; other messages read on the
         way are dropped, as ``recv_match`` does)."""
-        for _ in range(10_000):  # bounded: what is buffered, not what keeps arriving
-            msg = self.m.recv_match(type="STATUSTEXT", blocking=False)
+        self._drain()
+
+    def _drain(self) -> None:
+        """Read what is already buffered (bounded: not what keeps arriving), keeping the
+        STATUSTEXTs in ``texts`` and dropping the rest."""
+        for _ in range(10_000):
+            msg = self.m.recv_match(blocking=False)
             if msg is None:
                 return
-            self.keep_text(msg)
+            if msg.get_type() == "STATUSTEXT":
+                self.keep_text(msg)
 
     def keep_text(self, msg) -> None:
         """A long STATUSTEXT comes in chunks (MAVLink 2): keep the joined text."""
@@ -212,12 +235,7 @@ class Gcs:
         """Drop the PARAM_VALUEs already received (echoes of earlier changes, which the
         autopilot broadcasts to every link), so the next one read answers the next
         request; STATUSTEXTs met on the way are kept in ``texts``."""
-        for _ in range(10_000):  # bounded: what is buffered, not what keeps arriving
-            msg = self.m.recv_match(type=["PARAM_VALUE", "STATUSTEXT"], blocking=False)
-            if msg is None:
-                return
-            if msg.get_type() == "STATUSTEXT":
-                self.keep_text(msg)
+        self._drain()
 
     def _param_value(self, name: str, timeout_s: float) -> float:
         deadline = time.monotonic() + timeout_s
