@@ -152,13 +152,16 @@ def factory_gain(model: DesignModelData) -> np.ndarray:
 
 
 def with_model(settings: ControlSettings, model: DesignModelData) -> ControlSettings:
-    """``settings`` with what the design model gives: the baseline and factory gains and, for
+    """``settings`` with what the design model gives: the baseline and factory gains, output
+    error's start model (Algorithm 1) and, for
     Algorithm 2, the paper's Q_bar = M_bar^T Q M_bar and K_bar0 = K_lqr(Q, 100 R) M_bar
     (used only when ``a2_model_cost`` / ``a2_model_k0`` ask for them)."""
     K = baseline_gain(model, settings.q_diag, settings.r_diag, settings.algorithm,
                       settings.observer_pole)
     if settings.algorithm == 1:
-        return dataclasses.replace(settings, baseline_K=K, factory_K=factory_gain(model))
+        c = model.control
+        return dataclasses.replace(settings, baseline_K=K, factory_K=factory_gain(model),
+                                   oe_model=(c.A, c.B, c.C))
     M = m_bar(model, settings.observer_pole)
     K0 = baseline_gain(model, settings.q_diag, K0_R_FACTOR * np.asarray(settings.r_diag),
                        2, settings.observer_pole)

@@ -45,8 +45,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from autopilot.boundary import DESIGN_INPUT_IDX, LEARNER_STATE_IDX, Burst, Measurement
-from autopilot.episode import Episode, EpisodeSettings
+from autopilot.episode import AntitheticEpisode, AntitheticSettings, Episode, EpisodeSettings
 from autopilot.learning.algorithm2 import RateDrivenFilters, measured_cost, model_cost
+from autopilot.learning.antithetic import AntitheticPlan, measured_derivative_rows, sub_sample_rows
 from autopilot.learning.quadrature import running_weights
 from autopilot.learning.results import GainHolder, LearningResult
 from autopilot.learning.state_filters import StateVariableFilters
@@ -134,6 +135,16 @@ class ControlSettings:
     a2_model_k0: bool = False
     """Algorithm 2: K_bar0 = K_lqr(Q, 100 R) M_bar (needs the model) instead of the
     integral-only K0."""
+    method: int = 0
+    """0: the paper's IRL (Algorithms 1 and 2); 1: output error on antithetic windows
+    (``learning.antithetic``: Algorithm 1's gain from noisy sensors; needs the design
+    model as the fit's start)."""
+    oe_excitation_rms: float = 1e-3
+    oe_window_s: float = 240.0
+    oe_gap_s: float = 30.0
+    oe_max_gap: float = 1e-2
+    """Output error: each window's length, the quiet gap between them, and the bar on the
+    90th percentile of the new gain's cost gap over the fit's uncertainty."""
     baseline_K: np.ndarray | None = field(default=None, compare=False)
     m_bar: np.ndarray | None = field(default=None, compare=False)
     """Algorithm 2: the model's M_bar of Lemma 2 (z = M_bar z_bar; ``baseline.with_model``)."""
@@ -141,6 +152,13 @@ class ControlSettings:
     """The model-based K_bar0 when ``a2_model_k0`` (filled by ``baseline.with_model``)."""
     factory_K: np.ndarray | None = field(default=None, compare=False)
     """Algorithm 1's factory gain (``baseline.factory_gain``); None without a model."""
+    oe_model: tuple | None = field(default=None, compare=False)
+    """``(A, B, C)`` of the packaged control model: output error's start (``with_model``)."""
+
+    @property
+    def run_excitation_rms(self) -> float:
+        """The excitation a learning run flies (the method's own)."""
+        return self.oe_excitation_rms if self.method == METHOD_OE else self.excitation_rms
 
     def n_z(self) -> int:
         return N_STATES + 1 if self.algorithm == 1 else N_CTRL * A2_ORDER + A2_ORDER + 1
@@ -184,6 +202,8 @@ class ControlSettings:
         return K0, GAIN_K0
 
 
+METHOD_IRL = 0
+METHOD_OE = 1
 GAIN_K0 = "K0"
 GAIN_FACTORY = "factory"
 GAIN_LEARNED = "learned"
@@ -242,7 +262,7 @@ class AutopilotCore:
         self._v_data_ft_s = math.nan
         """Algorithm 2's data airspeed: the integral of V' over the excitation (see step)."""
         self._v_rate_last = 0.0
-        self.episode: Episode | None = None
+        self.episode: Episode | AntitheticEpisode | None = None
         self.last_result: LearningResult | None = None
         self.events: list[str] = []
         self._u: np.ndarray | None = None  # last command, 5 inputs
@@ -287,7 +307,7 @@ class AutopilotCore:
 
     def steady(self) -> tuple[bool, str]:
         """Whether a learning run may start now, and if not why (``autopilot.steadiness``)."""
-        limits = self.s.steady_ratio * self.s.excitation_rms * self.response_per_rms
+        limits = self.s.steady_ratio * self.s.run_excitation_rms * self.response_per_rms
         limits[-2] = min(limits[-2], self.s.steady_rate_ft_s2)  # V' (absolute: flying well)
         limits[-1] = min(limits[-1], self.s.steady_error_ft_s)  # e
         self._steadiness.limits = limits
@@ -311,9 +331,10 @@ class AutopilotCore:
         """Keep the rms each monitored signal had during the episode just finished, per
         unit excitation rms (the next steadiness limits; model-free)."""
         n = self._exc_n
-        if n == 0 or not self.s.excitation_rms > 0:
+        rms_exc = self.s.run_excitation_rms
+        if n == 0 or not rms_exc > 0:
             return
-        rms = np.sqrt(self._exc_sq / n) / self.s.excitation_rms
+        rms = np.sqrt(self._exc_sq / n) / rms_exc
         if np.all(np.isfinite(rms)) and np.all(rms > 0):
             self.response_per_rms = rms
 
@@ -323,6 +344,11 @@ class AutopilotCore:
         one learned. The run is one request: one progress, one final result."""
         if self.manual:
             return Outcome.denied("MANUAL: switch to GUIDED before learning")
+        if self.s.method == METHOD_OE and self.s.algorithm != 1:
+            return Outcome.denied("output error (IRL_METHOD 1) learns on full state: "
+                                  "set IRL_ALGO 1")
+        if self.s.method == METHOD_OE and self.s.oe_model is None:
+            return Outcome.denied("output error needs the design model to start its fit")
         ok, why = self.steady()
         outcome = self.modes.request_learning(ok, why)
         if outcome.accepted:
@@ -345,6 +371,9 @@ class AutopilotCore:
 
     def _begin_episode(self) -> None:
         s = self.s
+        if s.method == METHOD_OE:
+            self._begin_antithetic()
+            return
         k = max(1, round(s.interval_s / self._h()))
         n = max(1, round(s.window_s / (k * self._h())))
         n_z = s.n_z()
@@ -364,6 +393,49 @@ class AutopilotCore:
         what = "learning started" if self._stage == 0 else "refinement started"
         self.events.append(f"{what} (Algorithm {s.algorithm}, stage {self._stage + 1}/"
                            f"{self.stages}, {self.episode.settings.window_s:.1f} s)")
+
+    def _begin_antithetic(self) -> None:
+        s = self.s
+        h = self._h()
+        plan = AntitheticPlan(max(1, round(s.oe_window_s / h)), max(0, round(s.oe_gap_s / h)))
+        self._exc_sq = np.zeros(len(self._monitored))
+        self._exc_n = 0
+        self._exc_origin = None
+        A, B, C = s.oe_model
+        seed = s.seed + 1000 * self.episodes + self._stage
+        step0 = self._prev[0] + 1 if self._prev is not None else 0
+        self.episode = AntitheticEpisode(AntitheticSettings(
+            N_CTRL, h, plan, s.oe_excitation_rms, s.band_rad_s, s.n_sines, seed,
+            np.asarray(A, float), np.asarray(B, float), np.asarray(C, float), s.oe_max_gap),
+            self._last_t or 0.0, step0)
+        what = "learning started" if self._stage == 0 else "refinement started"
+        self.events.append(f"{what} (output error, stage {self._stage + 1}/{self.stages}: "
+                           f"+w {plan.window_steps * h:.0f} s, quiet {plan.gap_steps * h:.0f} s,"
+                           f" -w {plan.window_steps * h:.0f} s)")
+
+    def _record_antithetic(self, ep: AntitheticEpisode, m: Measurement,
+                           burst: Burst | None) -> None:
+        """The readings of the period just ended for an output-error run: every sub-sample
+        the burst has (the Sensors sample alone without one), the actuators ramped linearly
+        from the last period's end (the plant ramps each command over its period)."""
+        if self._prev is None or m.step != self._prev[0] + 1:
+            return  # a lost period stays missing (the solve rejects a run with gaps)
+        u_now = m.u[_U_P]
+        u_start = self._prev[3]
+        rows_d = measured_derivative_rows(m.missing_derivatives)
+        if burst is not None and burst.matches(m):
+            n, h_sub = len(burst.airspeed_ft_s), burst.h_sub_s
+            y = sub_sample_rows(m.x, burst.x_dot, burst.airspeed_ft_s, m.missing_derivatives,
+                                rows_d)
+        else:  # no burst: one reading per period, flagged in the readings as not taken
+            n = ep.recorder.n_sub if ep.recorder is not None else 1
+            h_sub = ep.h_sub_s if ep.recorder is not None else self._h()
+            y = np.full((n, N_STATES + len(rows_d)), np.nan)
+            y[-1, :N_STATES] = m.x
+            y[-1, N_STATES:] = m.x_dot[list(rows_d)]
+        frac = np.arange(1, n + 1) / n
+        u = u_start + np.outer(frac, u_now - u_start)
+        ep.add_period(m.step, y, u, h_sub, rows_d)
 
     @property
     def learning_progress(self) -> float:
@@ -426,6 +498,9 @@ class AutopilotCore:
         ep = self.episode
         if ep is None or ep.phase is not LearningPhase.SOLVING or ep.result is not None:
             return None
+        if isinstance(ep, AntitheticEpisode):
+            return (ep.data(), np.diag(self.s.q_diag), np.diag(self.s.r_diag),
+                    self.gain_in_use())
         if self.s.algorithm == 1:
             Q = np.diag(self.s.q_diag)
         elif self.s.a2_model_cost and self.s.m_bar is not None:
@@ -556,7 +631,10 @@ class AutopilotCore:
             z[-1] = e
         self._maybe_next_stage(m.t_s)
         ep = self.episode
-        if (ep is not None and self._prev is not None and m.step == self._prev[0] + 1
+        antithetic = isinstance(ep, AntitheticEpisode)
+        if antithetic and ep.phase is LearningPhase.EXCITATION:
+            self._record_antithetic(ep, m, burst)
+        elif (ep is not None and self._prev is not None and m.step == self._prev[0] + 1
                 and ep.phase is LearningPhase.EXCITATION and self._prev[2]):
             ep.add_step(m.step, Z_step, V_step, h_sub)
         exploring = ep is not None and ep.phase is LearningPhase.EXCITATION
@@ -565,7 +643,7 @@ class AutopilotCore:
             exploring = False
         v = -self.gain_in_use() @ z
         if exploring:
-            v = v + ep.exploration(m.t_s)
+            v = v + (ep.exploration_at(m.step) if antithetic else ep.exploration(m.t_s))
         u_new = np.minimum(np.maximum(self._u[idx] + v * h, self._u_lower), self._u_upper)
         if math.isfinite(u_new[0]) and math.isfinite(u_new[1]):
             self._u[idx] = u_new

@@ -10,6 +10,9 @@ learning v is the MEASURED actuator rate of u_p = [delta_ao, delta_ec], which
 equals the commanded rate unless a rate limit bites (irl-notes section 2).
 When the window is full the episode hands the data to a solver; the caller
 runs it off the control path and returns the ``LearningResult``.
+
+:class:`AntitheticEpisode` is the noisy-sensor alternative (``IRL_METHOD`` 1,
+``learning.antithetic``): two mirrored windows of raw readings for an output-error fit.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from autopilot.learning.accumulator import IrlData
+from autopilot.learning.antithetic import AntitheticData, AntitheticPlan, AntitheticRecorder
 from autopilot.learning.excitation import SumOfSines, sum_of_sines
 from autopilot.learning.panels import PanelAccumulator
 from hfa_bus import LearningPhase
@@ -95,3 +99,102 @@ class Episode:
     def abort(self, reason: str) -> None:
         self.phase = LearningPhase.REJECTED
         self.reason = reason
+
+
+@dataclass(frozen=True)
+class AntitheticSettings:
+    """One output-error run (``learning.antithetic``): the excitation, the windows in
+    sensor periods, the start model and the acceptance bar."""
+
+    m: int
+    control_step_s: float
+    plan: AntitheticPlan
+    excitation_rms: float
+    band_rad_s: tuple[float, float]
+    n_sines: int
+    seed: int
+    A0: np.ndarray
+    B0: np.ndarray
+    C: np.ndarray
+    max_gap: float
+    algorithm: int = 1
+
+    @property
+    def window_s(self) -> float:
+        return self.plan.total_steps * self.control_step_s
+
+
+class AntitheticEpisode:
+    """A run of ``+w``, quiet, ``-w`` (``learning.antithetic``) with the same phases as
+    :class:`Episode`: EXCITATION over all three periods, then SOLVING, APPLIED | REJECTED.
+
+    The excitation is indexed by sensor period (not by time), so that both windows see
+    exactly the mirrored signal. A command computed at period ``k`` is flown over period
+    ``k + 1``: the readings of period ``k + 1`` are kept as the response to period ``k``'s
+    excitation.
+    """
+
+    def __init__(self, s: AntitheticSettings, t0_s: float, step0: int) -> None:
+        self.settings = s
+        self.t0_s = t0_s
+        self.step0 = step0
+        self.phase = LearningPhase.EXCITATION
+        self.excitation: SumOfSines = sum_of_sines(
+            s.m, n_sines=s.n_sines, band_rad_s=s.band_rad_s, rms=s.excitation_rms, seed=s.seed)
+        self.recorder: AntitheticRecorder | None = None
+        self.derivative_rows: tuple[int, ...] = ()
+        self.h_sub_s = s.control_step_s
+        self.result = None
+        self.reason = ""
+        self._last_k = -1
+
+    def exploration_at(self, step: int) -> np.ndarray:
+        """e at period ``step`` (rad/s on the control rate): ``+w``, 0, ``-w``, then 0."""
+        if self.phase is not LearningPhase.EXCITATION:
+            return np.zeros(self.settings.m)
+        plan = self.settings.plan
+        k = step - self.step0
+        where = plan.slot(k)
+        if where is None:
+            return np.zeros(self.settings.m)
+        return plan.sign(k) * self.excitation(where[1] * self.settings.control_step_s)
+
+    @property
+    def progress(self) -> float:
+        if self.phase is not LearningPhase.EXCITATION:
+            return 1.0
+        return min(1.0, max(0, self._last_k + 1) / self.settings.plan.total_steps)
+
+    def add_period(self, step: int, y_rows: np.ndarray, u_rows: np.ndarray,
+                   h_sub_s: float, derivative_rows: tuple[int, ...]) -> bool:
+        """The readings of the period that ended at ``step`` (the response to period
+        ``step - 1``); True when the last window is complete."""
+        if self.phase is not LearningPhase.EXCITATION:
+            return False
+        k = step - 1 - self.step0
+        if self.recorder is None:
+            if k < 0:
+                return False
+            self.recorder = AntitheticRecorder(self.settings.plan, len(y_rows),
+                                               y_rows.shape[1], u_rows.shape[1])
+            self.derivative_rows = tuple(derivative_rows)
+            self.h_sub_s = h_sub_s
+        if tuple(derivative_rows) == self.derivative_rows and abs(h_sub_s - self.h_sub_s) \
+                <= 1e-9 * self.h_sub_s:
+            self.recorder.add(k, y_rows, u_rows)
+        self._last_k = max(self._last_k, k)
+        if k >= self.settings.plan.total_steps - 1:
+            self.phase = LearningPhase.SOLVING
+            return True
+        return False
+
+    def data(self) -> AntitheticData | None:
+        r = self.recorder
+        if r is None:
+            return None
+        s = self.settings
+        return AntitheticData(r.y[0], r.u[0], r.y[1], r.u[1], self.derivative_rows,
+                              self.h_sub_s, s.A0, s.B0, s.C, s.max_gap, s.seed, r.n_missing)
+
+    finish = Episode.finish
+    abort = Episode.abort

@@ -166,6 +166,17 @@ PARAMETERS: tuple[ParamDef, ...] = (
        "State-variable filter corner (0: only without measured derivatives)"),
     _r("IRL_CONF", 0.05, 0.0, 10.0, "", "Largest disagreement of a gain's data halves (0 off)"),
     _i("IRL_ALGO", 1, 1, 2, "", "1 full-state (Algorithm 1), 2 output feedback (Algorithm 2)"),
+    # Learning on noisy sensors (autopilot/learning/antithetic.py; README "Noisy sensors"):
+    # the paper's IRL needs near-perfect sensors. Output error on two mirrored windows,
+    # measured on the nonlinear VFA at 5 deg with the typical sensors scaled, 10 seeds:
+    # 2 x 240 s at 1e-3 rad/s gave every gain within 1.7e-4 (1/100 of typical) and 5.1e-3
+    # (1/10); 2 x 120 s left one run in ten over each bar. The excitation moved the dihedral
+    # at most 0.43 deg.
+    _i("IRL_METHOD", 0, 0, 1, "", "0 the paper's IRL, 1 output error on +w/-w windows"),
+    _r("OE_EXC_RMS", 1e-3, 1e-6, 0.01, "rad/s", "Output error: excitation rms per input"),
+    _r("OE_WINDOW", 240.0, 10.0, 600.0, "s", "Output error: each of the two windows"),
+    _r("OE_GAP", 30.0, 0.0, 300.0, "s", "Output error: quiet time between the windows"),
+    _r("OE_MAX_GAP", 1e-2, 1e-6, 1.0, "", "Output error: bar on the gain's 90th pct cost gap"),
     _r("IRL_OBS_POLE", -5.0, -50.0, -0.1, "rad/s", "Algorithm 2 observer pole (all at this)"),
     # Algorithm 2's cost and initial gain. Model-based by default: on the nonlinear VFA the
     # model-free cost on e gives an indefinite P_0 (rejected) in 3 of 5 seeds and the

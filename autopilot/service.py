@@ -27,6 +27,7 @@ from autopilot.boundary import (
     measurement_from_view,
 )
 from autopilot.core import AutopilotCore, worse_than_in_use
+from autopilot.learning.antithetic import AntitheticData
 from autopilot.learning.confidence import DEFAULT_MAX_DISAGREEMENT, solve_with_confidence
 from autopilot.outcome import Outcome
 from autopilot.state_store import StateStore, StateStoreError
@@ -84,6 +85,20 @@ def _timed_solve(data, Q, R, K0, max_disagreement: float = DEFAULT_MAX_DISAGREEM
     t0 = time.perf_counter()
     result = solve_with_confidence(data, Q, R, K0, max_disagreement=max_disagreement)
     return result, time.perf_counter() - t0
+
+
+def _data_record(data) -> dict | None:
+    """The episode's data for ``last_episode.json``: IRL's integrals whole; an output-error
+    run's raw windows (hundreds of thousands of readings) by their size only."""
+    if data is None:
+        return None
+    if isinstance(data, AntitheticData):
+        return {"method": "output_error", "samples_per_window": len(data.y_plus),
+                "channels": data.y_plus.shape[1], "derivative_rows": list(data.derivative_rows),
+                "h_sub_s": data.h_s, "n_missing_periods": data.n_missing_steps}
+    return {"delta_zz": np.asarray(data.delta_zz), "I_zz_distinct":
+            np.asarray(data.I_zz_distinct), "I_zv": np.asarray(data.I_zv),
+            "n_dropped": data.n_dropped}
 
 
 def load_learned_gain(store: StateStore, algorithm: int, n_z: int) -> np.ndarray | None:
@@ -497,11 +512,12 @@ class AutopilotService:
             "P_history": [arr(p) for p in result.P_history],
             "solve_s": self.last_solve_s, "seed": core.episode.settings.seed
             if core.episode is not None else None,
-            "excitation_rms": core.s.excitation_rms, "band_rad_s": list(core.s.band_rad_s),
-            "window_s": core.s.window_s, "interval_s": core.s.interval_s,
-            "data": None if data is None else {
-                "delta_zz": arr(data.delta_zz), "I_zz_distinct": arr(data.I_zz_distinct),
-                "I_zv": arr(data.I_zv), "n_dropped": data.n_dropped},
+            "method": core.s.method,
+            "excitation_rms": core.s.run_excitation_rms, "band_rad_s": list(core.s.band_rad_s),
+            "window_s": (core.episode.settings.window_s if core.episode is not None
+                         else core.s.window_s), "interval_s": core.s.interval_s,
+            "data": _data_record(data),
+            "details": result.details,
             "saved_wall_time": time.time(),
         }
         return record

@@ -118,8 +118,9 @@ def fit_output_error(y, u, A0, B0, *, rows, derivative_rows, std, h: float,
                      max_iter: int = 30, rel_tol: float = 1e-7) -> OutputErrorFit:
     """Levenberg-Marquardt output error (module docstring) from the model ``(A0, B0)``.
 
-    ``y``: ``(N, n + len(derivative_rows))`` readings; ``u``: ``(N, m)`` inputs at the same
-    instants, ``h`` apart; ``std``: each reading's noise std (the weights ``1 / std^2``).
+    ``y``: ``(N, n + len(derivative_rows))`` readings, NaN where a channel was not read at
+    that instant; ``u``: ``(N, m)`` inputs at the same instants, ``h`` apart; ``std``: each
+    channel's noise std (the weights ``1 / std^2``).
     Converged when an iteration lowers the cost by at most ``rel_tol`` of it. Never raises
     on data: a fit that cannot proceed says why in ``reason``.
     """
@@ -134,14 +135,20 @@ def fit_output_error(y, u, A0, B0, *, rows, derivative_rows, std, h: float,
             or len(y) < 4 * (p + n) or sw.shape != (y.shape[1],)):
         return OutputErrorFit(A, B, np.zeros(n), math.inf, math.inf, 0, empty, len(y),
                               "data too short or of the wrong shape for the fit")
-    if not (np.all(np.isfinite(y)) and np.all(np.isfinite(u)) and np.all(np.isfinite(sw))):
+    # A NaN reading is one not taken (a channel read at a lower rate than the others):
+    # weight 0. Anything else not finite is bad data.
+    taken = ~np.isnan(y)
+    if not (np.all(np.isfinite(y[taken])) and np.all(np.isfinite(u))
+            and np.all(np.isfinite(sw)) and np.all(taken.sum(axis=0) >= 2)):
         return OutputErrorFit(A, B, np.zeros(n), math.inf, math.inf, 0, empty, len(y),
                               "non-finite data")
-    x0 = y[0, :n].copy()
+    W = np.where(taken, sw[None, :], 0.0)
+    y = np.where(taken, y, 0.0)
+    x0 = np.array([y[taken[:, i], i][0] for i in range(n)])
 
     def cost_of(A_, B_, x0_):
         x_ = simulate(A_, B_, x0_, u, h)
-        r_ = (y - outputs(A_, B_, x_, u, derivative_rows)) * sw
+        r_ = (y - outputs(A_, B_, x_, u, derivative_rows)) * W
         c_ = float(np.sum(r_ * r_))
         return (c_ if math.isfinite(c_) else math.inf), x_, r_
 
@@ -153,7 +160,7 @@ def fit_output_error(y, u, A0, B0, *, rows, derivative_rows, std, h: float,
     for it in range(1, max_iter + 1):  # noqa: B007 - the count is reported
         S, F = _sensitivities(A, x, u, rows, h)
         Jd = np.einsum("ab,kbj->kaj", A, S)[:, list(derivative_rows)] + F[:, list(derivative_rows)]
-        J = np.concatenate([S, Jd], axis=1) * sw[None, :, None]
+        J = np.concatenate([S, Jd], axis=1) * W[:, :, None]
         Jf = J.reshape(-1, p + n)
         JtJ = Jf.T @ Jf
         Jtr = Jf.T @ r.reshape(-1)

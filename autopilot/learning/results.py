@@ -31,6 +31,7 @@ class LearningResult:
     condition_number : 1-norm condition estimate of the column-scaled data.
     residual : ``||Psi_i x - Phi_i|| / ||Phi_i||`` of eq. (26) at the last iteration.
     n_intervals : data rows used.
+    details : method-specific figures (see the attribute).
     """
 
     accepted: bool
@@ -47,6 +48,9 @@ class LearningResult:
     condition_number: float = float("inf")
     residual: float = float("nan")
     n_intervals: int = 0
+    details: dict = field(default_factory=dict, repr=False, compare=False)
+    """Method-specific figures for the episode record (output error: the fit, its noise
+    estimates and its confidence)."""
 
 
 class GainHolder:
