@@ -144,7 +144,7 @@ class ControlSettings:
     oe_gap_s: float = 30.0
     oe_max_gap: float = 1e-2
     """Output error: each window's length, the quiet gap between them, and the bar on the
-    90th percentile of the new gain's cost gap over the fit's uncertainty."""
+    new gain's expected cost gap over the fit's uncertainty (``learning.antithetic``)."""
     baseline_K: np.ndarray | None = field(default=None, compare=False)
     m_bar: np.ndarray | None = field(default=None, compare=False)
     """Algorithm 2: the model's M_bar of Lemma 2 (z = M_bar z_bar; ``baseline.with_model``)."""
@@ -403,11 +403,10 @@ class AutopilotCore:
         self._exc_origin = None
         A, B, C = s.oe_model
         seed = s.seed + 1000 * self.episodes + self._stage
-        step0 = self._prev[0] + 1 if self._prev is not None else 0
         self.episode = AntitheticEpisode(AntitheticSettings(
             N_CTRL, h, plan, s.oe_excitation_rms, s.band_rad_s, s.n_sines, seed,
             np.asarray(A, float), np.asarray(B, float), np.asarray(C, float), s.oe_max_gap),
-            self._last_t or 0.0, step0)
+            self._last_t or 0.0)
         what = "learning started" if self._stage == 0 else "refinement started"
         self.events.append(f"{what} (output error, stage {self._stage + 1}/{self.stages}: "
                            f"+w {plan.window_steps * h:.0f} s, quiet {plan.gap_steps * h:.0f} s,"
@@ -418,12 +417,17 @@ class AutopilotCore:
         """The readings of the period just ended for an output-error run: every sub-sample
         the burst has (the Sensors sample alone without one), the actuators ramped linearly
         from the last period's end (the plant ramps each command over its period)."""
+        has_burst = burst is not None and burst.matches(m)
+        if ep.step0 is None:
+            if has_burst:  # the sub-samples flow: excite from this period's command on
+                ep.begin(m.step)
+            return
         if self._prev is None or m.step != self._prev[0] + 1:
             return  # a lost period stays missing (the solve rejects a run with gaps)
         u_now = m.u[_U_P]
         u_start = self._prev[3]
         rows_d = measured_derivative_rows(m.missing_derivatives)
-        if burst is not None and burst.matches(m):
+        if has_burst:
             n, h_sub = len(burst.airspeed_ft_s), burst.h_sub_s
             y = sub_sample_rows(m.x, burst.x_dot, burst.airspeed_ft_s, m.missing_derivatives,
                                 rows_d)

@@ -134,10 +134,12 @@ class AntitheticEpisode:
     excitation.
     """
 
-    def __init__(self, s: AntitheticSettings, t0_s: float, step0: int) -> None:
+    def __init__(self, s: AntitheticSettings, t0_s: float) -> None:
         self.settings = s
         self.t0_s = t0_s
-        self.step0 = step0
+        self.step0: int | None = None
+        """The period of the first excited command: set by :meth:`begin` once the plant's
+        sub-samples flow (a service subscribes to them when a run starts)."""
         self.phase = LearningPhase.EXCITATION
         self.excitation: SumOfSines = sum_of_sines(
             s.m, n_sines=s.n_sines, band_rad_s=s.band_rad_s, rms=s.excitation_rms, seed=s.seed)
@@ -148,9 +150,14 @@ class AntitheticEpisode:
         self.reason = ""
         self._last_k = -1
 
+    def begin(self, step: int) -> None:
+        """Excite from the command of period ``step`` on (once)."""
+        if self.step0 is None:
+            self.step0 = step
+
     def exploration_at(self, step: int) -> np.ndarray:
         """e at period ``step`` (rad/s on the control rate): ``+w``, 0, ``-w``, then 0."""
-        if self.phase is not LearningPhase.EXCITATION:
+        if self.phase is not LearningPhase.EXCITATION or self.step0 is None:
             return np.zeros(self.settings.m)
         plan = self.settings.plan
         k = step - self.step0
@@ -169,7 +176,7 @@ class AntitheticEpisode:
                    h_sub_s: float, derivative_rows: tuple[int, ...]) -> bool:
         """The readings of the period that ended at ``step`` (the response to period
         ``step - 1``); True when the last window is complete."""
-        if self.phase is not LearningPhase.EXCITATION:
+        if self.phase is not LearningPhase.EXCITATION or self.step0 is None:
             return False
         k = step - 1 - self.step0
         if self.recorder is None:

@@ -8,6 +8,10 @@ judged against plant_sim's linearization (``campaigns.Judge``), the excursions a
 plant's ground truth from trim between the learning command and its final answer.
 
     python -m bench.noise_ladder_services --scales 0 0.01 0.1 1 --seeds 10 [--algorithm 2]
+    python -m bench.noise_ladder_services --scales 0.01 0.1 1 --method oe
+
+``--method oe`` sets ``IRL_METHOD`` 1 over MAVLink before the run: output error on two
+mirrored windows (``autopilot.learning.antithetic``; about 9 simulated minutes a run).
 """
 
 from __future__ import annotations
@@ -29,11 +33,15 @@ INSTANCE = 125  # no port shared with the tests' or the other benches' (mavlink/
 ETA_DEG = 5.0
 
 
+METHODS = {"irl": 0, "oe": 1}
+"""``--method``: the value of ``IRL_METHOD``."""
+
+
 def one_run(tmp: Path, scale: float, seed: int, algorithm: int = 1,
             judge: Judge | None = None, eta_deg: float = ETA_DEG,
-            instance: int = INSTANCE) -> LadderRun:
+            instance: int = INSTANCE, method: str = "irl") -> LadderRun:
     judge = judge or Judge(algorithm=algorithm)
-    run_dir = tmp / f"a{algorithm}-s{scale:g}-{seed}"
+    run_dir = tmp / f"a{algorithm}-{method}-s{scale:g}-{seed}"
     run_dir.mkdir(parents=True, exist_ok=True)
     state = run_dir / "state"
     sensors = (("--sensors", "typical", "--sensor-scale", f"{scale:g}") if scale > 0
@@ -43,8 +51,11 @@ def one_run(tmp: Path, scale: float, seed: int, algorithm: int = 1,
     autopilot_args = ("--algorithm", str(algorithm)) if algorithm == 2 else ()
     with flying_system(run_dir, state, instance, plant_args=plant_args,
                        autopilot_args=autopilot_args) as (_svc, obs, gcs):
+        if METHODS[method]:
+            assert gcs.set_param("IRL_METHOD", METHODS[method]) == METHODS[method]
         t0 = obs.sim_time()
-        ack, text, _waited = learn(gcs, obs, max_wait_sim_s=300.0)
+        ack, text, _waited = learn(gcs, obs, max_wait_sim_s=300.0,
+                                   run_timeout_s=3600.0 if METHODS[method] else 600.0)
         t1 = obs.sim_time()
         applied = ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED
         if algorithm == 1:
@@ -64,13 +75,14 @@ def one_run(tmp: Path, scale: float, seed: int, algorithm: int = 1,
                      math.degrees(deta))
 
 
-def ladder(scales=SCALES, seeds=range(10), algorithm: int = 1, on_run=None) -> list[LadderRun]:
+def ladder(scales=SCALES, seeds=range(10), algorithm: int = 1, on_run=None,
+           method: str = "irl") -> list[LadderRun]:
     judge = Judge(algorithm=algorithm)
     runs = []
     with tempfile.TemporaryDirectory(prefix="hfa-noise-services-") as tmp:
         for scale in scales:
             for seed in seeds:
-                run = one_run(Path(tmp), scale, seed, algorithm, judge)
+                run = one_run(Path(tmp), scale, seed, algorithm, judge, method=method)
                 runs.append(run)
                 if on_run is not None:
                     on_run(run)
@@ -83,16 +95,23 @@ def main(argv=None) -> int:
     p.add_argument("--scales", type=float, nargs="+", default=list(SCALES))
     p.add_argument("--seeds", type=int, default=10)
     p.add_argument("--algorithm", type=int, choices=(1, 2), default=1)
+    p.add_argument("--method", choices=tuple(METHODS), default="irl",
+                   help="irl: the paper's (default); oe: output error (Algorithm 1)")
+    p.add_argument("--first-seed", type=int, default=0)
     args = p.parse_args(argv)
-    if any(not (math.isfinite(s) and s >= 0) for s in args.scales) or args.seeds < 1:
-        p.error("scales must be finite and >= 0, seeds >= 1")
+    if args.method == "oe" and args.algorithm != 1:
+        p.error("--method oe learns on full state: --algorithm 1")
+    if (any(not (math.isfinite(s) and s >= 0) for s in args.scales) or args.seeds < 1
+            or args.first_seed < 0):
+        p.error("scales must be finite and >= 0, seeds >= 1, --first-seed >= 0")
 
     def show(r: LadderRun) -> None:
-        print(f"scale {r.scale:g} seed {r.seed}: {r.outcome[:70]}, gap {r.gap:.2e}, "
+        print(f"scale {r.scale:g} seed {r.seed}: {r.outcome[:160]}, gap {r.gap:.2e}, "
               f"V {r.airspeed_excursion_m_s:.3f} m/s, eta {r.dihedral_excursion_deg:.3f} deg",
               flush=True)
 
-    runs = ladder(args.scales, range(args.seeds), args.algorithm, on_run=show)
+    runs = ladder(args.scales, range(args.first_seed, args.first_seed + args.seeds),
+                  args.algorithm, on_run=show, method=args.method)
     print("| sensors | applied | gap median | gap worst | V exc. (m/s) | eta exc. (deg) "
           "| reasons |")
     print("| --- | --- | --- | --- | --- | --- | --- |")

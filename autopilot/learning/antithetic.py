@@ -18,14 +18,20 @@ Confidence from the data, not from the model: the fit's covariance ``(J^T W J)^-
 up by the residuals' own chi-square when it exceeds one) says how far the data leave
 ``[A B]`` uncertain. Models are drawn from it; the new gain is applied only when
 
-- the 90th percentile of its cost gap over the drawn models is within ``max_gap``, and
+- the mean of its cost gap over the drawn models (its expected cost gap: what the data
+  leave the gain's cost uncertain by) is within ``max_gap``, and
 - the gain in use does not cost less on 90 % of the drawn models or more (the data do not
   say the new gain is worse),
 
-else the run is rejected with the reason and the gain in use stays. (The second rule is not
-"the data say the new gain is better": from a gain in use that is already optimal, as the
-factory gain at its own trim, every learned gain is as good only within the data's
-uncertainty, and such a rule would reject about half of the runs that meet the bar.)
+else the run is rejected with the reason and the gain in use stays. The mean, not a high
+quantile: the gap is dominated by a few directions of ``[A B]`` and its distribution has a
+long tail, so a 90th percentile from tens of draws moved by 2x between draw seeds
+(measured at 1/10 of typical: 0.006..0.024 from 40 draws, 0.0095 +- 7 % from 1000, mean
+0.004, median 0.0017; the gap of the fit against the plant 1.9e-4); a model no draw's gain
+stabilizes makes the mean infinite. (The second rule is not "the data say the new gain is
+better": from a gain in use that is already optimal, as the factory gain at its own trim,
+every learned gain is as good only within the data's uncertainty, and such a rule would
+reject about half of the runs that meet the bar.)
 """
 
 from __future__ import annotations
@@ -47,7 +53,10 @@ KINEMATIC_DUPLICATES = {3: 4, 5: 6}
 """A measured theta' is the pitch gyro's q and eta' the panel gyro's eta_dot (the sensors
 publish the same reading twice): read as the states q, eta_dot, not as derivatives."""
 CONFIDENCE_QUANTILE = 0.9
-DRAWS = 40
+"""Reported: the 90th percentile of the drawn gaps; the rule "the gain in use is better on
+this fraction of the draws" rejects."""
+DRAWS = 200
+"""Models drawn from the fit's covariance (a Riccati solve each: about 4 s in all here)."""
 MIN_STD_FRACTION = 1e-9
 """A channel's noise std is at least this fraction of its readings' rms (ideal sensors
 have none; the fit's weights must stay finite)."""
@@ -192,6 +201,8 @@ def noise_std(y: np.ndarray) -> np.ndarray:
 class ConfidenceOfFit:
     """What the draws from the fit's covariance say about the new gain."""
 
+    expected_gap: float
+    """The mean of the new gain's cost gap over the draws (inf if any draw is unstable)."""
     gap_quantile: float
     """The :data:`CONFIDENCE_QUANTILE` quantile of the new gain's cost gap over the draws."""
     better_fraction: float
@@ -206,7 +217,7 @@ def confidence_of_fit(A, B, C, cov, rows, K_new, K_in_use, Q, R, *, draws: int =
     ``K_new`` and whether it costs less than ``K_in_use`` (a draw neither gain stabilizes
     counts against the new gain; one only the new gain stabilizes, for it)."""
     if not np.all(np.isfinite(cov)):
-        return ConfidenceOfFit(math.inf, 0.0, 0)
+        return ConfidenceOfFit(math.inf, math.inf, 0.0, 0)
     w, V = np.linalg.eigh(0.5 * (cov + cov.T))
     L = V * np.sqrt(np.clip(w, 0.0, None))
     AB = np.hstack([A, B])
@@ -229,7 +240,8 @@ def confidence_of_fit(A, B, C, cov, rows, K_new, K_in_use, Q, R, *, draws: int =
         better += bool(j_new < j_old or (math.isfinite(j_new) and not math.isfinite(j_old)))
     g = np.sort(np.array(gaps))
     q = float(g[min(len(g) - 1, int(CONFIDENCE_QUANTILE * len(g)))])
-    return ConfidenceOfFit(q, better / draws, draws, tuple(float(x) for x in g))
+    mean = float(np.mean(g)) if np.all(np.isfinite(g)) else math.inf
+    return ConfidenceOfFit(mean, q, better / draws, draws, tuple(float(x) for x in g))
 
 
 def solve_antithetic(data: AntitheticData, Q, R, K_in_use) -> LearningResult:
@@ -269,11 +281,11 @@ def solve_antithetic(data: AntitheticData, Q, R, K_in_use) -> LearningResult:
     cov = fit.covariance * max(1.0, chi2)
     conf = confidence_of_fit(fit.A, fit.B, data.C, cov, DYNAMIC_ROWS, K, K_in_use, Q, R,
                              seed=data.seed)
-    details.update(predicted_gap=conf.gap_quantile, better_fraction=conf.better_fraction)
-    q = int(100 * CONFIDENCE_QUANTILE)
-    if not conf.gap_quantile <= data.max_gap:
-        return rejected(OE_NOT_SUPPORTED, f"data do not support the gain: its cost gap could "
-                        f"be {conf.gap_quantile:.2g} ({q}th pct of the fit's uncertainty; bar "
+    details.update(predicted_gap=conf.expected_gap, predicted_gap_p90=conf.gap_quantile,
+                   better_fraction=conf.better_fraction)
+    if not conf.expected_gap <= data.max_gap:
+        return rejected(OE_NOT_SUPPORTED, f"data do not support the gain: its expected cost "
+                        f"gap is {conf.expected_gap:.2g} over the fit's uncertainty (bar "
                         f"{data.max_gap:.2g})", K, details)
     if conf.better_fraction <= 1.0 - CONFIDENCE_QUANTILE:
         return rejected(OE_NOT_BETTER, f"data say the gain in use is better (on "

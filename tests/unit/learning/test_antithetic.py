@@ -107,7 +107,7 @@ def test_on_linear_data_with_slow_channels_the_gain_is_near_optimal_and_applied(
     d = result.details
     assert d["chi2_per_dof"] == pytest.approx(1.0, abs=0.05)  # the noise estimate is right
     assert d["predicted_gap"] <= 1e-2 and d["better_fraction"] >= 0.9
-    assert gap <= d["predicted_gap"]  # the fit's own 90th percentile covers the truth
+    assert gap <= d["predicted_gap_p90"]  # the fit's own 90th percentile covers the truth
 
 
 def test_noise_the_data_cannot_carry_is_rejected_with_the_bar_in_the_reason():
@@ -116,7 +116,7 @@ def test_noise_the_data_cannot_carry_is_rejected_with_the_bar_in_the_reason():
     result = at.solve_antithetic(_data(c, 1.0, 1, max_gap=1e-4), Q, R, K_opt)
     assert not result.accepted
     assert result.reason_code == at.OE_NOT_SUPPORTED, result.reason
-    assert "cost gap could be" in result.reason and "bar 0.0001" in result.reason
+    assert "expected cost gap is" in result.reason and "bar 0.0001" in result.reason
 
 
 def test_missing_periods_and_bad_shapes_are_rejected_not_raised():
@@ -146,7 +146,10 @@ def test_the_confidence_says_which_gain_the_draws_prefer():
     good = at.confidence_of_fit(c.A, c.B, c.C, cov, at.DYNAMIC_ROWS, K_opt, K_poor, Q, R)
     bad = at.confidence_of_fit(c.A, c.B, c.C, cov, at.DYNAMIC_ROWS, K_poor, K_opt, Q, R)
     assert good.better_fraction == 1.0 and good.gap_quantile <= 1e-9
+    assert good.expected_gap <= good.gap_quantile
     assert bad.better_fraction == 0.0
-    assert bad.gap_quantile == pytest.approx(relative_cost_gap(system, K_poor, Q, R), rel=1e-4)
+    true_gap = relative_cost_gap(system, K_poor, Q, R)
+    assert bad.gap_quantile == pytest.approx(true_gap, rel=1e-4)
+    assert bad.expected_gap == pytest.approx(true_gap, rel=1e-4)
     assert at.confidence_of_fit(c.A, c.B, c.C, np.full((p, p), np.nan), at.DYNAMIC_ROWS,
-                                K_opt, K_poor, Q, R).gap_quantile == math.inf
+                                K_opt, K_poor, Q, R).expected_gap == math.inf
