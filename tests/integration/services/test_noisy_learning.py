@@ -11,6 +11,8 @@ The offline ladder (``bench.noise_ladder``) measures the same code without the b
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from pymavlink import mavutil
@@ -23,6 +25,7 @@ from bench.system import flying_system
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(900)]
 INSTANCE = 252  # no port shared with any other test instance (autopilot/mavlink/links.py)
+INSTANCE_OE = 143
 ETA_DEG = 6.0
 
 
@@ -57,6 +60,31 @@ def test_learning_on_1_100_of_typical_sensors_applies_within_1e3_or_keeps_the_ga
         assert "departed" not in svc.plant.log()
 
 
+def test_output_error_on_1_100_of_typical_learns_within_1e3_through_the_services(tmp_path):
+    # IRL_METHOD 1 set over MAVLink: +w, quiet, -w (240 s each window), the fit in the
+    # solver process; at 6 deg the factory gain is 2.2e-3 off and the fit starts from the
+    # packaged 5 deg model. About 9 simulated minutes (under 2 minutes here in lockstep).
+    judge = Judge()
+    gap_start = judge.gap(factory_gain(load_design_model()), ETA_DEG)
+    with flying_system(tmp_path, tmp_path / "state", INSTANCE_OE,
+                       plant_args=("--sync", "lockstep", "--eta-deg", str(ETA_DEG),
+                                   "--sensors", "typical", "--sensor-scale", "0.01",
+                                   "--seed", "4")) as (svc, obs, gcs):
+        assert gcs.set_param("IRL_METHOD", 1) == 1
+        ack, text, _ = learn(gcs, obs, max_wait_sim_s=600.0, run_timeout_s=1200.0)
+        assert ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED, (text, gcs.texts[-5:])
+        gap = judge.gap(read_gain(gcs), ETA_DEG)
+        print(f"output error over the bus: gap {gap_start:.2e} -> {gap:.2e}", flush=True)
+        assert gap <= 1e-3 and gap < gap_start
+        episode = json.loads((svc.state_dir / "last_episode.json").read_text())
+        assert episode["applied"] and episode["method"] == 1
+        assert episode["data"]["method"] == "output_error"
+        assert episode["data"]["n_missing_periods"] == 0
+        assert episode["details"]["predicted_gap"] <= 1e-2
+        assert any("output error" in t for t in gcs.texts) or "output error" in svc.autopilot.log()
+        assert "departed" not in svc.plant.log()
+
+
 def test_the_services_ladder_measures_a_run_as_the_offline_ladder_does(tmp_path):
     # bench.noise_ladder_services (the ladder through the services): noise-free the run is
     # applied at the Riccati gain with no excursion; at 1/100 of typical it ends with a
@@ -76,7 +104,8 @@ def test_the_services_ladder_measures_a_run_as_the_offline_ladder_does(tmp_path)
 
 
 def test_the_services_ladder_cli_refuses_bad_arguments_with_a_message(capsys):
-    for bad in (["--seeds", "0"], ["--scales", "-1"], ["--scales", "nan"], ["--algorithm", "3"]):
+    for bad in (["--seeds", "0"], ["--scales", "-1"], ["--scales", "nan"], ["--algorithm", "3"],
+                ["--method", "oe", "--algorithm", "2"], ["--method", "x"], ["--first-seed", "-1"]):
         with pytest.raises(SystemExit) as exc:
             services_main(bad)
         assert exc.value.code == 2
