@@ -88,8 +88,10 @@ def one_run(scale: float, seed: int, algorithm: int = 1, overrides: dict | None 
                      *excursions)
 
 
-def ladder(scales=SCALES, seeds=range(10), algorithm: int = 1) -> list[LadderRun]:
-    return [one_run(s, seed, algorithm) for s in scales for seed in seeds]
+def ladder(scales=SCALES, seeds=range(10), algorithm: int = 1,
+           overrides: dict | None = None) -> list[LadderRun]:
+    """``one_run`` for every scale and seed (``overrides``: parameters, e.g. IRL_METHOD)."""
+    return [one_run(s, seed, algorithm, overrides) for s in scales for seed in seeds]
 
 
 def summary_rows(runs: list[LadderRun]) -> list[str]:

@@ -223,10 +223,16 @@ def _fig_envelope(out: Path, plt, runs, Q, R) -> tuple[list[float], list[float]]
     return ol_max, cl_max
 
 
-def noise_section(seeds, scales, limits_seeds=range(3), limits_rms=(3e-4, 1e-3, 2e-3)
+OE_SCALES = (0.01, 0.1, 1.0)
+
+
+def noise_section(seeds, scales, limits_seeds=range(3), limits_rms=(3e-4, 1e-3, 2e-3),
+                  oe_seeds=range(10), oe_scales=OE_SCALES, oe_window_s: float | None = None
                   ) -> list[str]:
-    """The noise ladder (issue 15) for both algorithms, then what three estimators make of
-    a noisy window on the linear plant (``bench.noise_limits``): Markdown lines."""
+    """The noise ladder (issue 15) for both algorithms, the same ladder for output error
+    (IRL_METHOD 1, ``oe_window_s`` its windows, the parameter's default if None), then what
+    three estimators make of a noisy window on the linear plant (``bench.noise_limits``):
+    Markdown lines."""
     from bench import noise_limits
     from bench.noise_ladder import ladder, summary_rows
 
@@ -244,6 +250,17 @@ def noise_section(seeds, scales, limits_seeds=range(3), limits_rms=(3e-4, 1e-3, 
         runs = ladder(scales, seeds, algorithm)
         what = " (V and the actuators only)" if algorithm == 2 else ""
         lines += [f"Algorithm {algorithm}{what}:", "", head, *summary_rows(runs), ""]
+    if oe_seeds and oe_scales:
+        overrides = {"IRL_METHOD": 1}
+        if oe_window_s is not None:
+            overrides["OE_WINDOW"] = oe_window_s
+        runs = ladder(oe_scales, oe_seeds, 1, overrides)
+        window = oe_window_s or ParameterStore().get("OE_WINDOW")
+        lines += [f"Output error on antithetic windows (`IRL_METHOD 1`, Algorithm 1's gain; "
+                  f"+w, {ParameterStore().get('OE_GAP'):g} s quiet, -w, {window:g} s each, "
+                  f"{ParameterStore().get('OE_EXC_RMS'):g} rad/s; autopilot/learning/"
+                  "antithetic.py): the same ladder, excursions while the run flies:", "", head,
+                  *summary_rows(runs), ""]
     if limits_seeds and limits_rms:
         lines += ["What the noisy data can give, on plant_sim's LINEAR plant (no nonlinearity), "
                   "1/100 of the typical noise, window 120 s: Algorithm 1, eq. (26) with "
@@ -255,7 +272,8 @@ def noise_section(seeds, scales, limits_seeds=range(3), limits_rms=(3e-4, 1e-3, 
 
 def run(out: Path = OUT, n_repeats: int = N_REPEATS, envelope_deg=ENVELOPE_DEG,
         noise_seeds=range(10), noise_scales=None, limits_seeds=range(3),
-        limits_rms=(3e-4, 1e-3, 2e-3)) -> Path:
+        limits_rms=(3e-4, 1e-3, 2e-3), oe_seeds=range(10), oe_scales=OE_SCALES,
+        oe_window_s: float | None = None) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     plt = _plt()
     Qw, Rw = autopilot_weights()
@@ -451,7 +469,8 @@ def run(out: Path = OUT, n_repeats: int = N_REPEATS, envelope_deg=ENVELOPE_DEG,
         err_lin, gap_lin, rec_lin = linear_plant_learning(tmp)
     from bench.noise_ladder import SCALES
 
-    lines += noise_section(noise_seeds, noise_scales or SCALES, limits_seeds, limits_rms)
+    lines += noise_section(noise_seeds, noise_scales or SCALES, limits_seeds, limits_rms,
+                           oe_seeds, oe_scales, oe_window_s)
     lines += ["## The same learning run on the linear plant", "",
               "plant_sim's linearization as the plant (`--model linear`), same services and "
               f"defaults, one run from the factory gain: {rec_lin['iterations']} iterations, "
