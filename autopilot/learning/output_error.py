@@ -141,7 +141,7 @@ def fit_output_error(y, u, A0, B0, *, rows, derivative_rows, std, h: float,
     if not (np.all(np.isfinite(y[taken])) and np.all(np.isfinite(u))
             and np.all(np.isfinite(sw)) and np.all(taken.sum(axis=0) >= 2)):
         return OutputErrorFit(A, B, np.zeros(n), math.inf, math.inf, 0, empty, len(y),
-                              "non-finite data")
+                              "non-finite data, or a channel never read")
     W = np.where(taken, sw[None, :], 0.0)
     y = np.where(taken, y, 0.0)
     x0 = np.array([y[taken[:, i], i][0] for i in range(n)])

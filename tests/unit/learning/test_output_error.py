@@ -98,14 +98,16 @@ def test_the_odd_part_keeps_the_linear_response_and_cancels_the_even_one():
         oe.odd_part(lin, ul, lin[:-1], ul)
 
 
-@pytest.mark.parametrize(("bad", "why"), [("nan", "non-finite"), ("short", "too short"),
-                                          ("shape", "wrong shape")])
+@pytest.mark.parametrize(("bad", "why"), [("inf", "non-finite"), ("short", "too short"),
+                                          ("shape", "wrong shape"), ("unread", "non-finite")])
 def test_bad_data_are_refused_with_a_reason_never_raised(bad, why):
     c = load_design_model().control
     u = _inputs(3000, 6)
     y = _data(c.A, c.B, u, np.zeros(7))
-    if bad == "nan":
-        y[100, 3] = np.nan
+    if bad == "inf":
+        y[100, 3] = np.inf
+    elif bad == "unread":  # a channel never read (NaN everywhere) determines nothing
+        y[:, 3] = np.nan
     elif bad == "short":
         y, u = y[:50], u[:50]
     else:
@@ -113,3 +115,18 @@ def test_bad_data_are_refused_with_a_reason_never_raised(bad, why):
     fit = oe.fit_output_error(y, u, c.A, c.B, rows=ROWS, derivative_rows=DERIV, std=STD, h=H)
     assert not fit.ok and why in fit.reason
     np.testing.assert_array_equal(fit.A, c.A)  # the start model, untouched
+
+
+def test_a_nan_reading_is_one_not_taken_and_the_fit_goes_on_without_it():
+    # channels read at a quarter of the rate (the services' Sensors samples between bursts)
+    c = load_design_model().control
+    u = _inputs(6000, 2)
+    x0 = np.array([0.01, 1e-4, 0.5, 2e-4, -1e-4, 3e-4, 0.0])
+    y = _data(c.A, c.B, u, x0)
+    for col in (1, 2, 3, 5):
+        y[np.arange(len(y)) % 4 != 3, col] = np.nan
+    A0, B0 = _start(c, 0.05, 3)
+    fit = oe.fit_output_error(y, u, A0, B0, rows=ROWS, derivative_rows=DERIV, std=STD, h=H)
+    assert fit.ok, fit.reason
+    M, M0 = np.hstack([fit.A, fit.B]), np.hstack([c.A, c.B])
+    assert np.max(np.abs(M - M0)) <= 1e-6 * np.max(np.abs(M0))
