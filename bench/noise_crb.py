@@ -45,6 +45,7 @@ import numpy as np  # noqa: E402
 import scipy.linalg as sla  # noqa: E402
 
 from autopilot.baseline import cost_gap, load_design_model, with_model  # noqa: E402
+from autopilot.learning.antithetic import DYNAMIC_ROWS, draw_models  # noqa: E402
 from autopilot.learning.augmented import augment, lqr_pi  # noqa: E402
 from autopilot.learning.excitation import sum_of_sines  # noqa: E402
 from autopilot.parameters import ParameterStore  # noqa: E402
@@ -52,9 +53,6 @@ from autopilot.settings import control_settings  # noqa: E402
 from plant_sim.boundary import STATE_TO_SI  # noqa: E402
 from plant_sim.sensors import CHANNEL_NAMES, N_STATES, TYPICAL, SensorSet  # noqa: E402
 from plant_sim.simulate import DEFAULT_PHYSICS_STEP_S  # noqa: E402
-
-DYNAMIC_ROWS = (0, 1, 4, 6)
-"""V', alpha', q', eta_dot': the rows of [A B] a model-free learner must find."""
 
 
 def measured_channels(sensors: SensorSet) -> tuple[list[int], np.ndarray]:
@@ -141,15 +139,10 @@ def gap_draws(A, B, C, L: np.ndarray, Q, R, gap_of, rows=DYNAMIC_ROWS, draws: in
     """``gap_of(K)`` for the LQR-PI gains ``K`` of models ``[A B]`` moved on ``rows`` by
     ``L z`` (``z`` standard normal, seeded; ``L L^T`` the covariance), sorted; ``inf`` where
     a draw has no gain."""
-    AB = np.hstack([A, B])
-    n = A.shape[0]
-    rng = np.random.default_rng(seed)
     out = []
-    for _ in range(draws):
-        M = AB.copy()
-        M[list(rows)] += (L @ rng.standard_normal(L.shape[1])).reshape(len(rows), -1)
+    for A_d, B_d in draw_models(A, B, L, rows, draws, seed):
         try:
-            K, _ = lqr_pi(augment(M[:, :n], M[:, n:], C), Q, R)
+            K, _ = lqr_pi(augment(A_d, B_d, C), Q, R)
             out.append(float(gap_of(K)))
         except (ValueError, np.linalg.LinAlgError):
             out.append(math.inf)

@@ -211,6 +211,18 @@ class ConfidenceOfFit:
     gaps: tuple[float, ...] = field(default=(), repr=False)
 
 
+def draw_models(A, B, L: np.ndarray, rows, draws: int, seed: int):
+    """``draws`` models ``[A B]`` moved on ``rows`` by ``L z`` (``z`` standard normal,
+    seeded; ``L L^T`` the covariance of the entries, row by row over ``rows``)."""
+    AB = np.hstack([A, B])
+    n = A.shape[0]
+    rng = np.random.default_rng(seed)
+    for _ in range(draws):
+        M = AB.copy()
+        M[list(rows)] += (L @ rng.standard_normal(L.shape[1])).reshape(len(rows), -1)
+        yield M[:, :n], M[:, n:]
+
+
 def confidence_of_fit(A, B, C, cov, rows, K_new, K_in_use, Q, R, *, draws: int = DRAWS,
                       seed: int = 0) -> ConfidenceOfFit:
     """Draw ``[A B]`` on ``rows`` from N(fit, ``cov``) (seeded); for each, the cost gap of
@@ -220,14 +232,9 @@ def confidence_of_fit(A, B, C, cov, rows, K_new, K_in_use, Q, R, *, draws: int =
         return ConfidenceOfFit(math.inf, math.inf, 0.0, 0)
     w, V = np.linalg.eigh(0.5 * (cov + cov.T))
     L = V * np.sqrt(np.clip(w, 0.0, None))
-    AB = np.hstack([A, B])
-    n = A.shape[0]
-    rng = np.random.default_rng(seed)
     gaps, better = [], 0
-    for _ in range(draws):
-        M = AB.copy()
-        M[list(rows)] += (L @ rng.standard_normal(L.shape[1])).reshape(len(rows), -1)
-        system = augment(M[:, :n], M[:, n:], C)
+    for A_d, B_d in draw_models(A, B, L, rows, draws, seed):
+        system = augment(A_d, B_d, C)
         try:
             K_star, _ = lqr_pi(system, Q, R)
             j_star = closed_loop_cost(system, K_star, Q, R)

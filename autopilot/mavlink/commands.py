@@ -27,7 +27,9 @@ if TYPE_CHECKING:
 
 DEDUP_WINDOW_S = 1.5
 PROGRESS_PERIOD_S = 0.5
-LEARN_TIMEOUT_S = 900.0
+LEARN_TIMEOUT_S = 2400.0
+"""A learn command's final ack comes by then at the latest (FAILED): the longest run the
+parameters allow, output error's 2 x 600 s windows and 300 s gap with its fit, in real time."""
 CMD_LEARN = mavlink.MAV_CMD_USER_1
 SPEED_NO_CHANGE = -1.0
 SPEED_CRUISE = -2.0
