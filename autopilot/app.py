@@ -135,5 +135,5 @@ def _statustext_forwarder(server):
     def forward(text: str) -> None:
         bad = any(w in text for w in ("rejected", "failsafe", "lost", "NOT", "aborted"))
         severity = mavlink.MAV_SEVERITY_WARNING if bad else mavlink.MAV_SEVERITY_INFO
-        server.endpoint.announce(text[:50], severity)
+        server.endpoint.announce(text, severity)  # whole: long texts go out in chunks
     return forward

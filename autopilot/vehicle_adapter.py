@@ -89,7 +89,7 @@ class AutopilotVehicle:
                 learning_phase=phase,
                 learning_progress=core.learning_progress,
                 learning_episode=core.episodes,
-                learning_result_text=text[:50],
+                learning_result_text=text,
                 learned_gain_present=core.modes.has_learned_gain,
             )
             if m is not None:

@@ -76,13 +76,14 @@ def one_run(tmp: Path, scale: float, seed: int, algorithm: int = 1,
 
 
 def ladder(scales=SCALES, seeds=range(10), algorithm: int = 1, on_run=None,
-           method: str = "irl") -> list[LadderRun]:
+           method: str = "irl", instance: int = INSTANCE) -> list[LadderRun]:
     judge = Judge(algorithm=algorithm)
     runs = []
     with tempfile.TemporaryDirectory(prefix="hfa-noise-services-") as tmp:
         for scale in scales:
             for seed in seeds:
-                run = one_run(Path(tmp), scale, seed, algorithm, judge, method=method)
+                run = one_run(Path(tmp), scale, seed, algorithm, judge, method=method,
+                              instance=instance)
                 runs.append(run)
                 if on_run is not None:
                     on_run(run)
@@ -98,12 +99,15 @@ def main(argv=None) -> int:
     p.add_argument("--method", choices=tuple(METHODS), default="irl",
                    help="irl: the paper's (default); oe: output error (Algorithm 1)")
     p.add_argument("--first-seed", type=int, default=0)
+    p.add_argument("--instance", type=int, default=INSTANCE,
+                   help="MAVLink instance (ports); two ladders at once need two")
     args = p.parse_args(argv)
     if args.method == "oe" and args.algorithm != 1:
         p.error("--method oe learns on full state: --algorithm 1")
     if (any(not (math.isfinite(s) and s >= 0) for s in args.scales) or args.seeds < 1
-            or args.first_seed < 0):
-        p.error("scales must be finite and >= 0, seeds >= 1, --first-seed >= 0")
+            or args.first_seed < 0 or not 0 <= args.instance <= 255):
+        p.error("scales must be finite and >= 0, seeds >= 1, --first-seed >= 0, "
+                "--instance in 0..255")
 
     def show(r: LadderRun) -> None:
         print(f"scale {r.scale:g} seed {r.seed}: {r.outcome[:160]}, gap {r.gap:.2e}, "
@@ -111,7 +115,7 @@ def main(argv=None) -> int:
               flush=True)
 
     runs = ladder(args.scales, range(args.first_seed, args.first_seed + args.seeds),
-                  args.algorithm, on_run=show, method=args.method)
+                  args.algorithm, on_run=show, method=args.method, instance=args.instance)
     print("| sensors | applied | gap median | gap worst | V exc. (m/s) | eta exc. (deg) "
           "| reasons |")
     print("| --- | --- | --- | --- | --- | --- | --- |")

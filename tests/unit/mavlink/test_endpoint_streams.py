@@ -248,3 +248,22 @@ def test_vehicles_of_a_fleet_wake_at_their_own_instants():
     t = on_grid(1234.5678, 0.1, p)
     assert t >= 1234.5678 and on_grid(t, 0.25, p) - t < 0.25
     assert ((t - p) / 0.1) == pytest.approx(round((t - p) / 0.1))
+
+
+def test_the_services_events_reach_the_links_whole_not_cut_at_50_bytes():
+    # the learning's reasons ("learning rejected: excitation stopped: dihedral moved 0.51
+    # deg", 62 bytes) were cut to 50 by the forwarder before the chunking ever saw them
+    from autopilot.app import _statustext_forwarder
+
+    said = []
+
+    class Endpoint:
+        def announce(self, text, severity):
+            said.append((text, severity))
+
+    class Server:
+        endpoint = Endpoint()
+
+    text = "learning rejected: excitation stopped: dihedral moved 0.51 deg"
+    _statustext_forwarder(Server())(text)
+    assert said == [(text, mavlink.MAV_SEVERITY_WARNING)]
