@@ -405,8 +405,7 @@ class AutopilotCore:
         seed = s.seed + 1000 * self.episodes + self._stage
         self.episode = AntitheticEpisode(AntitheticSettings(
             N_CTRL, h, plan, s.oe_excitation_rms, s.band_rad_s, s.n_sines, seed,
-            np.asarray(A, float), np.asarray(B, float), np.asarray(C, float), s.oe_max_gap),
-            self._last_t or 0.0)
+            np.asarray(A, float), np.asarray(B, float), np.asarray(C, float), s.oe_max_gap))
         what = "learning started" if self._stage == 0 else "refinement started"
         self.events.append(f"{what} (output error, stage {self._stage + 1}/{self.stages}: "
                            f"+w {plan.window_steps * h:.0f} s, quiet {plan.gap_steps * h:.0f} s,"

@@ -117,7 +117,6 @@ class AntitheticSettings:
     B0: np.ndarray
     C: np.ndarray
     max_gap: float
-    algorithm: int = 1
 
     @property
     def window_s(self) -> float:
@@ -134,9 +133,8 @@ class AntitheticEpisode:
     excitation.
     """
 
-    def __init__(self, s: AntitheticSettings, t0_s: float) -> None:
+    def __init__(self, s: AntitheticSettings) -> None:
         self.settings = s
-        self.t0_s = t0_s
         self.step0: int | None = None
         """The period of the first excited command: set by :meth:`begin` once the plant's
         sub-samples flow (a service subscribes to them when a run starts)."""

@@ -119,9 +119,6 @@ class AntitheticData:
     seed: int = 0
     n_missing_steps: int = 0
 
-    def centered(self) -> AntitheticData:
-        return self  # the odd part has no offsets to remove
-
 
 class AntitheticRecorder:
     """Collects both windows, one sensor period at a time (``add``), in preallocated arrays."""
