@@ -46,6 +46,7 @@ import numpy as np
 
 from autopilot.boundary import DESIGN_INPUT_IDX, LEARNER_STATE_IDX, Burst, Measurement
 from autopilot.episode import AntitheticEpisode, AntitheticSettings, Episode, EpisodeSettings
+from autopilot.hold_estimator import HoldEstimator
 from autopilot.learning.algorithm2 import RateDrivenFilters, measured_cost, model_cost
 from autopilot.learning.antithetic import AntitheticPlan, measured_derivative_rows, sub_sample_rows
 from autopilot.learning.quadrature import running_weights
@@ -145,6 +146,12 @@ class ControlSettings:
     oe_max_gap: float = 1e-2
     """Output error: each window's length, the quiet gap between them, and the bar on the
     new gain's expected cost gap over the fit's uncertainty (``learning.antithetic``)."""
+    hold_estimator: bool = False
+    """The hold's z from a Kalman filter of every sensor (``hold_estimator.py``) instead of
+    the measured (or state-filtered) derivatives: on noisy sensors the integrated noise
+    of V' and h' otherwise wanders the dihedral (Algorithm 1 with a design model only)."""
+    hold_estimator_q: float = 1.0
+    """Its process noise, times ``hold_estimator.PROCESS_STD``."""
     baseline_K: np.ndarray | None = field(default=None, compare=False)
     m_bar: np.ndarray | None = field(default=None, compare=False)
     """Algorithm 2: the model's M_bar of Lemma 2 (z = M_bar z_bar; ``baseline.with_model``)."""
@@ -608,6 +615,8 @@ class AutopilotCore:
             if self.s.setpoint_slew_ft_s2 > 0 and math.isfinite(m.x[0]):
                 self.reference_ft_s = float(m.x[0])  # and ramp from the speed flown
             self._svf = None  # the state-variable filters restart at rest here too
+            if self._hold_est is not None:
+                self._hold_est.reset()
             if self.filters is not None:
                 # The filters run on the rates and start at rest (w = zeta' = 0): the
                 # parameterization x_p = M_u zeta_u + M_y zeta_y (Lemma 2) holds for
@@ -632,6 +641,7 @@ class AutopilotCore:
         if self.filters is not None:  # the control law uses the measured error
             z = z.copy()
             z[-1] = e
+        z_law = self._estimated_z(m, h, z)
         self._maybe_next_stage(m.t_s)
         ep = self.episode
         antithetic = isinstance(ep, AntitheticEpisode)
@@ -644,7 +654,7 @@ class AutopilotCore:
         smooth = self._smooth_excursion_signals(m, h)
         if exploring and self._excursion(m, smooth):
             exploring = False
-        v = -self.gain_in_use() @ z
+        v = -self.gain_in_use() @ z_law
         if exploring:
             v = v + (ep.exploration_at(m.step) if antithetic else ep.exploration(m.t_s))
         u_new = np.minimum(np.maximum(self._u[idx] + v * h, self._u_lower), self._u_upper)
@@ -698,6 +708,27 @@ class AutopilotCore:
         self._next_stage_t = None
         self.modes.learning_finished(self._run_applied)
         return True
+
+    # -- noisy sensors: the hold's Kalman filter (hold_estimator.py) -----------------------
+    def _estimated_z(self, m: Measurement, h: float, z: np.ndarray) -> np.ndarray:
+        """The law's z: the filter's ``[x'; V_hat - V_ref]`` when ``hold_estimator`` is on
+        (Algorithm 1, a design model) and the filter runs; else the data's z."""
+        if not (self.s.hold_estimator and self.s.algorithm == 1 and self.s.oe_model):
+            self._hold_est = None
+            return z
+        est = self._hold_est
+        if est is None or est.q_scale != self.s.hold_estimator_q:
+            A, B, _ = self.s.oe_model
+            est = self._hold_est = HoldEstimator(A, B, self.s.hold_estimator_q)
+        failure = est.failure
+        w = est.update(m.x, m.x_dot, m.u_rate[_U_P], m.missing_derivatives, h)
+        if est.failure is not None and failure is None:
+            self.events.append(f"hold filter not used: {est.failure}")
+        if w is None:
+            return z
+        return np.concatenate([w, [est.airspeed_ft_s - self.reference_ft_s]])
+
+    _hold_est: HoldEstimator | None = None
 
     # -- noisy sensors: state-variable filters (learning/state_filters.py) --------------
     def _use_svf(self, m: Measurement) -> bool:

@@ -177,6 +177,8 @@ PARAMETERS: tuple[ParamDef, ...] = (
     _r("OE_WINDOW", 240.0, 10.0, 600.0, "s", "Output error: each of the two windows"),
     _r("OE_GAP", 30.0, 0.0, 300.0, "s", "Output error: quiet time between the windows"),
     _r("OE_MAX_GAP", 1e-2, 1e-6, 1.0, "", "Output error: bar on the gain's expected cost gap"),
+    _i("HOLD_EST", 0, 0, 1, "", "Hold's z: 0 measured, 1 Kalman filter of all sensors"),
+    _r("HOLD_EST_Q", 1.0, 1e-4, 1e4, "", "Hold filter: process noise, times the default"),
     _r("IRL_OBS_POLE", -5.0, -50.0, -0.1, "rad/s", "Algorithm 2 observer pole (all at this)"),
     # Algorithm 2's cost and initial gain. Model-based by default: on the nonlinear VFA the
     # model-free cost on e gives an indefinite P_0 (rejected) in 3 of 5 seeds and the

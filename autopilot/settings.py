@@ -45,6 +45,8 @@ def control_settings(values: Mapping[str, float], *, seed: int = 0,
         oe_window_s=float(values.get("OE_WINDOW", 240.0)),
         oe_gap_s=float(values.get("OE_GAP", 30.0)),
         oe_max_gap=float(values.get("OE_MAX_GAP", 1e-2)),
+        hold_estimator=bool(values.get("HOLD_EST", 0)),
+        hold_estimator_q=float(values.get("HOLD_EST_Q", 1.0)),
         seed=seed,
         baseline_K=baseline_K,
     )

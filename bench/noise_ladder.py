@@ -37,6 +37,9 @@ class LadderRun:
     gap: float
     airspeed_excursion_m_s: float
     dihedral_excursion_deg: float
+    dihedral_in_excitation_deg: float = float("nan")
+    """From where the excitation started, while it ran (the services' ladder; NaN when no
+    excitation ran): what the excitation did, without the hold's wander before it."""
 
 
 def steady_vehicle(scale: float, seed: int, algorithm: int = 1, overrides: dict | None = None,

@@ -12,6 +12,7 @@ plant's ground truth from trim between the learning command and its final answer
 
 ``--method oe`` sets ``IRL_METHOD`` 1 over MAVLink before the run: output error on two
 mirrored windows (``autopilot.learning.antithetic``; about 9 simulated minutes a run).
+``--set HOLD_EST=1`` (repeatable) sets any other parameter first: the hold's Kalman filter.
 """
 
 from __future__ import annotations
@@ -39,7 +40,8 @@ METHODS = {"irl": 0, "oe": 1}
 
 def one_run(tmp: Path, scale: float, seed: int, algorithm: int = 1,
             judge: Judge | None = None, eta_deg: float = ETA_DEG,
-            instance: int = INSTANCE, method: str = "irl") -> LadderRun:
+            instance: int = INSTANCE, method: str = "irl",
+            params: dict[str, float] | None = None) -> LadderRun:
     judge = judge or Judge(algorithm=algorithm)
     run_dir = tmp / f"a{algorithm}-{method}-s{scale:g}-{seed}"
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -53,6 +55,8 @@ def one_run(tmp: Path, scale: float, seed: int, algorithm: int = 1,
                        autopilot_args=autopilot_args) as (_svc, obs, gcs):
         if METHODS[method]:
             assert gcs.set_param("IRL_METHOD", METHODS[method]) == METHODS[method]
+        for name, value in (params or {}).items():
+            assert gcs.set_param(name, value) == value, f"{name} not set"
         t0 = obs.sim_time()
         ack, text, _waited = learn(gcs, obs, max_wait_sim_s=300.0,
                                    run_timeout_s=3600.0 if METHODS[method] else 600.0)
@@ -64,6 +68,7 @@ def one_run(tmp: Path, scale: float, seed: int, algorithm: int = 1,
             K = stored_gain(state)
             K = judge.start_gain() if K is None else K
         rows = [r for r in list(obs.rows) if t0 <= r.time_ns * 1e-9 <= t1]
+        span = obs.excitation_span(t0, t1)
     refused = ack.result == mavutil.mavlink.MAV_RESULT_DENIED
     reason = text.removeprefix("learning ").removeprefix("rejected: ")  # its words, whole
     outcome = ("applied" if applied else f"{'refused' if refused else 'rejected'}: {reason}")
@@ -71,19 +76,23 @@ def one_run(tmp: Path, scale: float, seed: int, algorithm: int = 1,
     x_trim = trim_at(math.radians(eta_deg)).x
     dv = max((abs(r.airspeed_m_s - x_trim[0] * FT_TO_M) for r in rows), default=0.0)
     deta = max((abs(r.eta_rad - x_trim[5]) for r in rows), default=0.0)
+    # while the excitation ran (the status says so at 2 Hz), from where it started
+    exc = [r for r in rows if span and span[0] <= r.time_ns * 1e-9 <= span[1] + 0.5]
+    in_exc = (max(abs(r.eta_rad - exc[0].eta_rad) for r in exc) if exc else math.nan)
     return LadderRun(scale, seed, outcome, judge.gap(K, eta_deg), float(dv),
-                     math.degrees(deta))
+                     math.degrees(deta), math.degrees(in_exc))
 
 
 def ladder(scales=SCALES, seeds=range(10), algorithm: int = 1, on_run=None,
-           method: str = "irl", instance: int = INSTANCE) -> list[LadderRun]:
+           method: str = "irl", instance: int = INSTANCE,
+           params: dict[str, float] | None = None) -> list[LadderRun]:
     judge = Judge(algorithm=algorithm)
     runs = []
     with tempfile.TemporaryDirectory(prefix="hfa-noise-services-") as tmp:
         for scale in scales:
             for seed in seeds:
                 run = one_run(Path(tmp), scale, seed, algorithm, judge, method=method,
-                              instance=instance)
+                              instance=instance, params=params)
                 runs.append(run)
                 if on_run is not None:
                     on_run(run)
@@ -101,7 +110,19 @@ def main(argv=None) -> int:
     p.add_argument("--first-seed", type=int, default=0)
     p.add_argument("--instance", type=int, default=INSTANCE,
                    help="MAVLink instance (ports); two ladders at once need two")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="an autopilot parameter set over MAVLink before the run "
+                        "(e.g. HOLD_EST=1); repeatable")
     args = p.parse_args(argv)
+    params = {}
+    for item in args.set:
+        name, sep, value = item.partition("=")
+        try:
+            params[name.strip().upper()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep or not name.strip():
+            p.error(f"--set takes NAME=VALUE with a number, got {item!r}")
     if args.method == "oe" and args.algorithm != 1:
         p.error("--method oe learns on full state: --algorithm 1")
     if (any(not (math.isfinite(s) and s >= 0) for s in args.scales) or args.seeds < 1
@@ -111,15 +132,23 @@ def main(argv=None) -> int:
 
     def show(r: LadderRun) -> None:
         print(f"scale {r.scale:g} seed {r.seed}: {r.outcome[:160]}, gap {r.gap:.2e}, "
-              f"V {r.airspeed_excursion_m_s:.3f} m/s, eta {r.dihedral_excursion_deg:.3f} deg",
-              flush=True)
+              f"V {r.airspeed_excursion_m_s:.3f} m/s, eta {r.dihedral_excursion_deg:.3f} deg "
+              f"from trim, {r.dihedral_in_excitation_deg:.3f} deg in the excitation from its "
+              "start", flush=True)
 
     runs = ladder(args.scales, range(args.first_seed, args.first_seed + args.seeds),
-                  args.algorithm, on_run=show, method=args.method, instance=args.instance)
+                  args.algorithm, on_run=show, method=args.method, instance=args.instance,
+                  params=params)
     print("| sensors | applied | gap median | gap worst | V exc. (m/s) | eta exc. (deg) "
           "| reasons |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
     print("\n".join(summary_rows(runs)))
+    for scale in sorted({r.scale for r in runs}):
+        during = [r.dihedral_in_excitation_deg for r in runs
+                  if r.scale == scale and math.isfinite(r.dihedral_in_excitation_deg)]
+        print(f"scale {scale:g}: dihedral in the excitation, from its start: at most "
+              f"{max(during):.3f} deg ({len(during)} runs excited)" if during
+              else f"scale {scale:g}: no excitation ran")
     return 0
 
 

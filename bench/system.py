@@ -33,6 +33,7 @@ from hfa_bus import (
     AutopilotStatus,
     GroundTruth,
     Keys,
+    LearningPhase,
     PlantStatus,
     ZenohBus,
     ZenohConfig,
@@ -108,12 +109,14 @@ class Observer:
         self.truth: list[tuple[float, float]] = []  # (sim time s, V ft/s)
         self.rows: list[GroundTruth] = []  # every GroundTruth message (SI), for plots
         self.status: AutopilotStatus | None = None
+        self.phases: list[tuple[float, LearningPhase]] = []
+        """(sim time s, learning phase) of every AutopilotStatus (2 Hz)."""
         self.plant: PlantStatus | None = None
         self._lock = threading.Lock()
         self._subs = [
             subscribe_messages(self.bus, keys.ground_truth, GroundTruth, self._on_truth),
             subscribe_messages(self.bus, keys.autopilot_status, AutopilotStatus,
-                               lambda m: setattr(self, "status", m)),
+                               self._on_status),
             subscribe_messages(self.bus, keys.plant_status, PlantStatus,
                                lambda m: setattr(self, "plant", m)),
         ]
@@ -123,8 +126,20 @@ class Observer:
             if self.truth and m.time_ns * 1e-9 < self.truth[-1][0]:
                 self.truth.clear()  # the plant restarted or reset
                 self.rows.clear()
+                self.phases.clear()
             self.truth.append((m.time_ns * 1e-9, m.airspeed_m_s * M_TO_FT))
             self.rows.append(m)
+
+    def _on_status(self, m: AutopilotStatus) -> None:
+        self.status = m
+        with self._lock:
+            self.phases.append((m.time_ns * 1e-9, LearningPhase(m.learning_phase)))
+
+    def excitation_span(self, t0: float, t1: float) -> tuple[float, float] | None:
+        """First and last sim time within [t0, t1] the autopilot said it was exciting."""
+        with self._lock:
+            ts = [t for t, p in self.phases if p is LearningPhase.EXCITATION and t0 <= t <= t1]
+        return (ts[0], ts[-1]) if ts else None
 
     def sim_time(self) -> float:
         with self._lock:

@@ -1,0 +1,150 @@
+"""The hold's Kalman filter (``autopilot/hold_estimator.py``): known answers on the design
+model, seeded noise."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from autopilot import hold_estimator as he
+from autopilot.baseline import load_design_model
+
+H_S = 0.01
+TRIM = np.array([68.0, 0.0489, 40000.0, 0.0489, 0.0, 0.0873, 0.0])
+TYPICAL_STD = np.array([0.328, 2e-3, 1.64, 2e-3, 2e-3, 2e-3, 2e-3, 0.0656, 0.328])
+"""``typical`` in imperial units: the 7 states, then V' and h' (``plant_sim/sensors.py``)."""
+MISSING = (1 << 1) | (1 << 4) | (1 << 6)  # alpha', q', eta_dot' not measured
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_design_model()
+
+
+def readings(rng, x, x_dot, std=TYPICAL_STD):
+    """What the ``typical`` sensors publish for the true ``x``, ``x'`` (NaN: not measured;
+    theta' and eta' are the q and eta_dot gyros' readings)."""
+    y = x + rng.normal(0.0, 1.0, 7) * std[:7]
+    yd = np.full(7, np.nan)
+    yd[0] = x_dot[0] + rng.normal() * std[7]
+    yd[2] = x_dot[2] + rng.normal() * std[8]
+    yd[3], yd[5] = y[4], y[6]
+    return y, yd
+
+
+def fly_linear(model, seconds: float, seed: int = 3):
+    """The design model flown open loop on a small multisine, read by ``typical`` sensors
+    through the filter: ``(estimator, [(x_hat - x, z, x')])`` once the filter runs."""
+    A, B = model.A, model.B
+    rng = np.random.default_rng(seed)
+    M = np.zeros((11, 11))
+    M[:7, :7], M[:7, 7:9], M[7:9, 9:] = A, B, np.eye(2)
+    E = expm(M * H_S)  # exact: u ramps at v over each step
+    s = np.zeros(9)
+    est = he.HoldEstimator(A, B)
+    w = np.array([0.3, 0.7, 1.3, 2.9, 5.1])
+    phase = rng.uniform(0.0, 2 * math.pi, (2, 5))
+    out = []
+    for k in range(int(seconds / H_S)):
+        v = 1e-3 * np.sin(w * k * H_S + phase).sum(axis=1) / math.sqrt(2.5)
+        s = E[:9, :9] @ s + E[:9, 9:] @ v
+        x, x_dot = TRIM + s[:7], A @ s[:7] + B @ s[7:]
+        y, yd = readings(rng, x, x_dot)
+        z = est.update(y, yd, v, MISSING, H_S)
+        if z is not None:
+            out.append((est._xi[:7] - x, z, x_dot))
+    return est, out
+
+
+def test_the_noise_is_estimated_from_the_readings_within_10_percent(model):
+    est, _ = fly_linear(model, 12.0)
+    assert est.design is not None and est.design.derivative_channels == (0, 2)
+    np.testing.assert_allclose(est.design.noise_std, TYPICAL_STD, rtol=0.1)
+
+
+def test_on_the_design_model_the_estimate_beats_every_sensor(model):
+    """Seeded, 120 s after the filter took over: the error of each state's estimate over
+    the sensor's own noise: measured 0.05 V, 0.07 alpha, 0.02 h, 0.09 theta, 0.54 q,
+    0.10 eta, 0.38 eta_dot."""
+    _, out = fly_linear(model, 130.0)
+    err = np.array([e for e, _, _ in out])
+    ratio = np.sqrt((err ** 2).mean(axis=0)) / TYPICAL_STD[:7]
+    assert np.all(ratio[[0, 1, 2, 3, 5]] < 0.15), ratio
+    assert np.all(ratio[[4, 6]] < 0.7), ratio
+    # the law's z is the estimate's step: its sum is the estimate's change (no walk)
+    z = np.array([z for _, z, _ in out])
+    assert np.abs(z[:, 0]).max() * H_S < 0.05  # V moves < 0.05 ft/s a step
+
+
+def test_unbiased_in_steady_flight_away_from_the_design_trim(model):
+    """A steady state the design model does not trim at (V 75 ft/s, 35,000 ft, 11 deg
+    dihedral, another alpha): at rest the filter's z goes to 0 and its estimate to the
+    state, exactly (the model lives in derivative space: at rest x' = 0, v = 0)."""
+    x = np.array([75.0, 0.061, 35000.0, 0.061, 0.0, 0.19, 0.0])
+    rng = np.random.default_rng(5)
+    est = he.HoldEstimator(model.A, model.B)
+    for _ in range(he.NOISE_SAMPLES):  # noisy readings design it
+        est.update(*readings(rng, x, np.zeros(7)), np.zeros(2), MISSING, H_S)
+    assert est.running
+    exact = (x, np.where(np.arange(7) == 3, x[4], np.where(np.arange(7) == 5, x[6], 0.0)))
+    for _ in range(30000):  # then exact ones: 300 s, the slowest mode is about 10 s
+        z = est.update(*exact, np.zeros(2), MISSING, H_S)
+    assert np.abs(z).max() < 1e-9
+    np.testing.assert_allclose(est._xi[:7], x, rtol=0, atol=1e-8)
+    assert est.airspeed_ft_s == pytest.approx(75.0, abs=1e-8)
+
+
+def test_reset_restarts_from_readings_without_a_new_design(model):
+    rng = np.random.default_rng(7)
+    est = he.HoldEstimator(model.A, model.B)
+    for _ in range(he.NOISE_SAMPLES):
+        est.update(*readings(rng, TRIM, np.zeros(7)), np.zeros(2), MISSING, H_S)
+    design = est.design
+    assert est.update(*readings(rng, TRIM, np.zeros(7)), np.zeros(2), MISSING, H_S) is not None
+    est.reset()
+    got = [est.update(*readings(rng, TRIM, np.zeros(7)), np.zeros(2), MISSING, H_S)
+           for _ in range(he.INIT_MEAN_SAMPLES + 1)]
+    assert all(g is None for g in got[:he.INIT_MEAN_SAMPLES])
+    assert got[-1] is not None and est.design is design
+
+
+def test_a_bad_sample_is_skipped_and_the_state_kept(model):
+    rng = np.random.default_rng(8)
+    est = he.HoldEstimator(model.A, model.B)
+    for _ in range(he.NOISE_SAMPLES + 5):
+        est.update(*readings(rng, TRIM, np.zeros(7)), np.zeros(2), MISSING, H_S)
+    xi = est._xi.copy()
+    y, yd = readings(rng, TRIM, np.zeros(7))
+    y[5] = math.nan
+    assert est.update(y, yd, np.zeros(2), MISSING, H_S) is None
+    assert est.update(*readings(rng, TRIM, np.zeros(7)), np.array([math.inf, 0.0]),
+                      MISSING, H_S) is None
+    np.testing.assert_array_equal(est._xi, xi)
+
+
+def test_another_sensor_set_is_designed_for_anew(model):
+    rng = np.random.default_rng(9)
+    est = he.HoldEstimator(model.A, model.B, n_noise=100)
+    for _ in range(100):
+        est.update(*readings(rng, TRIM, np.zeros(7)), np.zeros(2), MISSING, H_S)
+    assert est.design.derivative_channels == (0, 2)
+    y, yd = readings(rng, TRIM, np.zeros(7))
+    assert est.update(y, np.where(np.isnan(yd), 0.0, yd), np.zeros(2), 0, H_S) is None
+    assert est.design is None  # every derivative measured now: collecting again
+
+
+def test_a_model_it_cannot_filter_with_is_refused_with_a_reason(model):
+    A = model.A.copy()
+    A[0, 0] = math.nan
+    with pytest.raises(ValueError):
+        he.design(A, model.B, TYPICAL_STD, (0, 2), H_S)
+    with pytest.raises(ValueError, match="7-state"):
+        he.design(model.A[:6, :6], model.B[:6], TYPICAL_STD, (0, 2), H_S)
+    est = he.HoldEstimator(A, model.B, n_noise=20)
+    rng = np.random.default_rng(10)
+    got = [est.update(*readings(rng, TRIM, np.zeros(7)), np.zeros(2), MISSING, H_S)
+           for _ in range(30)]
+    assert all(g is None for g in got) and est.failure

@@ -1,0 +1,50 @@
+"""The hold's Kalman filter (``HOLD_EST 1``) flying the nonlinear plant on ``typical``
+sensors: the autopilot's core and the plant's core in one loop, seeded."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from bench import noise_ladder, offline
+
+SECONDS = 150.0
+
+
+def _dihedral_from_trim_deg(hold_est: int, seed: int) -> tuple[np.ndarray, object]:
+    core, plant, _s, _m, x_trim = noise_ladder.steady_vehicle(1.0, seed, 1,
+                                                              {"HOLD_EST": hold_est})
+    de = np.empty(int(SECONDS * 100))
+    for k in range(len(de)):
+        offline.step(core, plant)
+        de[k] = math.degrees(plant.sim.x[5] - x_trim[5])
+    return de, core
+
+
+def test_the_filter_stops_the_dihedral_wander_of_the_hold():
+    """With no excitation, the factory gain's dihedral from trim over 150 s (after the
+    steady wait): measured on seed 2, 1.11 deg at most (0.62 rms) on the measured
+    derivatives, 0.41 (0.20 rms) through the filter; on seed 4, 0.88 (0.55) and 0.34 (0.19)."""
+    raw, _ = _dihedral_from_trim_deg(0, 2)
+    filtered, core = _dihedral_from_trim_deg(1, 2)
+    assert core._hold_est is not None and core._hold_est.running
+    rms = lambda d: float(np.sqrt(np.mean(d * d)))  # noqa: E731
+    assert rms(filtered) < 0.5 * rms(raw), (rms(filtered), rms(raw))
+    assert np.abs(filtered).max() < 0.5
+    assert not core.events  # nothing refused
+
+
+def test_a_filter_it_cannot_design_is_said_and_the_hold_goes_on():
+    core, plant, _s, _m, x_trim = noise_ladder.steady_vehicle(0.01, 1, 1, {"HOLD_EST": 0})
+    A, B, C = core.s.oe_model
+    bad = np.array(A, float)
+    bad[0, 0] = math.nan
+    core.s = dataclasses.replace(core.s, hold_estimator=True, oe_model=(bad, B, C))
+    for _ in range(1500):
+        offline.step(core, plant)
+    assert [e for e in core.events if e.startswith("hold filter not used")] != []
+    assert len([e for e in core.events if e.startswith("hold filter")]) == 1  # said once
+    assert abs(plant.sim.x[0] - x_trim[0]) < 0.05  # ft/s: still holding the speed
+    assert np.all(np.isfinite(core._u))
