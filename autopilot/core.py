@@ -141,6 +141,10 @@ class ControlSettings:
     (``learning.antithetic``: Algorithm 1's gain from noisy sensors; needs the design
     model as the fit's start)."""
     oe_excitation_rms: float = 1e-3
+    oe_w_min_rad_s: float = 0.2
+    """Output error's excitation: rms per input and lowest frequency (the highest is
+    ``band_rad_s``'s); the tones below 0.5 rad/s move the dihedral most, and carry what
+    the gain needs (``parameters.py``)."""
     oe_window_s: float = 240.0
     oe_gap_s: float = 30.0
     oe_max_gap: float = 1e-2
@@ -318,6 +322,13 @@ class AutopilotCore:
         limits[-2] = min(limits[-2], self.s.steady_rate_ft_s2)  # V' (absolute: flying well)
         limits[-1] = min(limits[-1], self.s.steady_error_ft_s)  # e
         self._steadiness.limits = limits
+        est = self._hold_est
+        if self._hold_filter_wanted() and (est is None or est.failure is None) and not (
+                est is not None and est.running
+                and self._hold_est_t0 is not None and self._last_t is not None
+                and self._last_t - self._hold_est_t0 >= self.s.steady_time_s):
+            # the law changes when the filter takes over: steady means steady under it
+            return False, "the hold filter is starting"
         return self._steadiness.verdict()
 
     def wants_bursts(self) -> bool:
@@ -356,6 +367,10 @@ class AutopilotCore:
                                   "set IRL_ALGO 1")
         if self.s.method == METHOD_OE and self.s.oe_model is None:
             return Outcome.denied("output error needs the design model to start its fit")
+        if self.s.method == METHOD_OE and not self.s.oe_w_min_rad_s < self.s.band_rad_s[1]:
+            return Outcome.denied(f"output error's band is empty: OE_W_MIN "
+                                  f"{self.s.oe_w_min_rad_s:g} rad/s is not below EXC_W_MAX "
+                                  f"{self.s.band_rad_s[1]:g}")
         ok, why = self.steady()
         outcome = self.modes.request_learning(ok, why)
         if outcome.accepted:
@@ -411,7 +426,8 @@ class AutopilotCore:
         A, B, C = s.oe_model
         seed = s.seed + 1000 * self.episodes + self._stage
         self.episode = AntitheticEpisode(AntitheticSettings(
-            N_CTRL, h, plan, s.oe_excitation_rms, s.band_rad_s, s.n_sines, seed,
+            N_CTRL, h, plan, s.oe_excitation_rms, (s.oe_w_min_rad_s, s.band_rad_s[1]),
+            s.n_sines, seed,
             np.asarray(A, float), np.asarray(B, float), np.asarray(C, float), s.oe_max_gap))
         what = "learning started" if self._stage == 0 else "refinement started"
         self.events.append(f"{what} (output error, stage {self._stage + 1}/{self.stages}: "
@@ -617,6 +633,7 @@ class AutopilotCore:
             self._svf = None  # the state-variable filters restart at rest here too
             if self._hold_est is not None:
                 self._hold_est.reset()
+                self._hold_est_t0 = None
             if self.filters is not None:
                 # The filters run on the rates and start at rest (w = zeta' = 0): the
                 # parameterization x_p = M_u zeta_u + M_y zeta_y (Lemma 2) holds for
@@ -713,7 +730,7 @@ class AutopilotCore:
     def _estimated_z(self, m: Measurement, h: float, z: np.ndarray) -> np.ndarray:
         """The law's z: the filter's ``[x'; V_hat - V_ref]`` when ``hold_estimator`` is on
         (Algorithm 1, a design model) and the filter runs; else the data's z."""
-        if not (self.s.hold_estimator and self.s.algorithm == 1 and self.s.oe_model):
+        if not self._hold_filter_wanted():
             self._hold_est = None
             return z
         est = self._hold_est
@@ -725,10 +742,18 @@ class AutopilotCore:
         if est.failure is not None and failure is None:
             self.events.append(f"hold filter not used: {est.failure}")
         if w is None:
+            self._hold_est_t0 = None if not est.running else self._hold_est_t0
             return z
+        if self._hold_est_t0 is None:
+            self._hold_est_t0 = m.t_s
         return np.concatenate([w, [est.airspeed_ft_s - self.reference_ft_s]])
 
+    def _hold_filter_wanted(self) -> bool:
+        return bool(self.s.hold_estimator and self.s.algorithm == 1 and self.s.oe_model)
+
     _hold_est: HoldEstimator | None = None
+    _hold_est_t0: float | None = None
+    """When the filter took over the law (None: not in charge)."""
 
     # -- noisy sensors: state-variable filters (learning/state_filters.py) --------------
     def _use_svf(self, m: Measurement) -> bool:

@@ -34,7 +34,7 @@ so that the law's integral is ``-K x_hat``: bounded by the filter's error. (``W 
 integrate the corrections ``L (y - H xi-)`` too, white noise again, and the velocity-form law
 has a neutral direction, a family of trims at one airspeed, along which integrated noise
 walks without bound: that is the wander above.) The filter takes over after
-:data:`NOISE_SAMPLES` readings, run through them so that it starts converged.
+:data:`NOISE_SAMPLES` readings, converged by then (``HoldEstimator``).
 """
 
 from __future__ import annotations
@@ -57,6 +57,8 @@ NOISE_SAMPLES = 1000
 100 Hz); the filter is then run through them, so it takes over converged."""
 INIT_MEAN_SAMPLES = 50
 """The filter starts from the mean of this many readings (and again after a reset)."""
+START_COVARIANCE = 100.0
+"""Its starting covariance: this times the steady-state one (10x the steady error std)."""
 MIN_NOISE = 1e-9
 """Floor of a channel's noise std (exact sensors would make the Riccati equation singular)."""
 
@@ -91,6 +93,10 @@ class FilterDesign:
     derivative_channels: tuple[int, ...]
     noise_std: np.ndarray
     h_s: float
+    Qd: np.ndarray
+    R: np.ndarray
+    P: np.ndarray
+    """The steady-state a-priori covariance (the Riccati solution)."""
 
 
 def design(A, B, noise: np.ndarray, derivative_channels: tuple[int, ...], h_s: float,
@@ -136,13 +142,20 @@ def design(A, B, noise: np.ndarray, derivative_channels: tuple[int, ...], h_s: f
     if not np.all(np.isfinite(L)) or np.max(np.abs(np.linalg.eigvals(
             (np.eye(n) - L @ H) @ Fd))) >= 1.0:
         raise ValueError("the filter's error dynamics are not stable")
-    return FilterDesign(Fd, Gd, L, H, W, tuple(derivative_channels), noise, h_s)
+    return FilterDesign(Fd, Gd, L, H, W, tuple(derivative_channels), noise, h_s, Qd, R, P)
 
 
 class HoldEstimator:
-    """The filter in use: collects :data:`NOISE_SAMPLES` readings, designs itself from their
-    noise, then gives ``z``'s derivative part every step (None until then, or when it
-    cannot: the caller keeps its own z). Pure: fed samples, no clock."""
+    """The filter in use. It starts from the mean of :data:`INIT_MEAN_SAMPLES` readings with
+    a gain designed from their noise, converges with the time-varying (Kalman) gain while it
+    collects :data:`NOISE_SAMPLES` readings, then designs the steady-state gain from their
+    noise and gives the law's ``x'`` every step (None until then, or when it cannot: the
+    caller keeps its own z). Pure: fed samples, no clock.
+
+    Why converge before taking over: the velocity-form law has a neutral direction, so what
+    the estimate still moves after the take-over moves the operating point for good (a
+    start from a 0.5 s mean and a steady-state gain, whose slowest mode, the altitude, takes
+    10 s, moved the dihedral 0.3 deg)."""
 
     def __init__(self, A, B, q_scale: float = 1.0, n_noise: int = NOISE_SAMPLES):
         self.A = np.asarray(A, float)
@@ -154,74 +167,59 @@ class HoldEstimator:
         self._rows: list[np.ndarray] = []
         self._channels: tuple[int, ...] | None = None
         self._xi: np.ndarray | None = None
-
-    def _reading(self, x, x_dot, channels) -> np.ndarray:
-        return np.concatenate([np.asarray(x, float), np.asarray(x_dot, float)[list(channels)]])
+        self._P: np.ndarray | None = None
+        self._start_design: FilterDesign | None = None
 
     def update(self, x, x_dot, u_rate, missing_derivatives: int, h_s: float
                ) -> np.ndarray | None:
         """One Sensors sample (imperial: 7 states, 7 derivatives, the 2 design inputs' rates
         over the step that ended). Returns the filtered state's step over h (7: the law's
-        ``x'``), or None while it learns the noise or restarts, after a failed design
-        (``failure`` says why) or for a non-finite sample (skipped: the filter keeps its
-        state)."""
+        ``x'``), or None while it starts, after a failed design (``failure`` says why) or
+        for a non-finite sample (skipped: the filter keeps its state)."""
         channels = measured_channels(missing_derivatives)
         if channels != self._channels:  # another sensor set: start over
-            self._channels, self._rows, self.design, self._xi = channels, [], None, None
-            self.failure = None
-        y = self._reading(x, x_dot, channels)
+            self.reset()
+            self._channels = channels
+        y = np.concatenate([np.asarray(x, float), np.asarray(x_dot, float)[list(channels)]])
         v = np.asarray(u_rate, float)
-        if not (np.all(np.isfinite(y)) and np.all(np.isfinite(v))):
+        if self.failure is not None or not (np.all(np.isfinite(y)) and np.all(np.isfinite(v))):
             return None
-        if self.design is None:
-            if self.failure is not None:
+        if self._xi is None:  # the start: a mean of a few readings, a gain from their noise
+            self._rows.append(y)
+            if len(self._rows) < INIT_MEAN_SAMPLES:
                 return None
-            self._rows.append((y, v))
-            if len(self._rows) < self.n_noise:
+            ys = np.array(self._rows)
+            self._start_design = self._design(ys, channels, h_s)
+            if self._start_design is None:
                 return None
-            ys = np.array([r[0] for r in self._rows])
-            try:
-                self.design = design(self.A, self.B, noise_std(ys), channels, h_s, self.q_scale)
-            except ValueError as exc:
-                self.failure = str(exc)
-                return None
-            self._replay(channels, self._rows)
+            self._xi = np.concatenate([ys.mean(axis=0)[:N_X], [
+                ys[:, N_X + channels.index(k)].mean() if k in channels else 0.0
+                for k in DYNAMIC_ROWS]])
+            self._P = START_COVARIANCE * self._start_design.P
             return None
-        if self._xi is None:  # after a reset: start again from a few readings' mean
-            self._rows.append((y, v))
-            if len(self._rows) >= INIT_MEAN_SAMPLES:
-                self._replay(channels, self._rows)
+        if self.design is None:  # converging (time-varying gain) while the noise is learnt
+            self._rows.append(y)
+            self._xi, self._P = _kalman_step(self._start_design, self._xi, self._P, y, v)
+            if len(self._rows) >= self.n_noise:
+                self.design = self._design(np.array(self._rows), channels, h_s)
+                self._rows = []
             return None
         d = self.design
-        post = self._correct(d, self._xi, y, v)
+        prior = d.Fd @ self._xi + d.Gd @ v
+        post = prior + d.L @ (y - d.H @ prior)
         if not np.all(np.isfinite(post)):
-            self._xi = None
+            self.reset()
             return None
         step = (post[:N_X] - self._xi[:N_X]) / h_s
         self._xi = post
         return step
 
-    def _replay(self, channels: tuple[int, ...], rows: list) -> None:
-        """Start converged: from the mean of the first readings, then through all of them
-        (a start from one reading would move the operating point by K times its noise for
-        good: the velocity-form law has a neutral direction, ``controller.py``)."""
-        ys = np.array([r[0] for r in rows])
-        xi = self._start(ys[:INIT_MEAN_SAMPLES].mean(axis=0), channels)
-        for y_j, v_j in rows[1:]:
-            xi = self._correct(self.design, xi, y_j, v_j)
-        self._xi = xi
-        self._rows = []
-
-    @staticmethod
-    def _start(y: np.ndarray, channels: tuple[int, ...]) -> np.ndarray:
-        """xi from a reading: the states, and d from the measured derivatives (else 0)."""
-        return np.concatenate([y[:N_X], [y[N_X + channels.index(k)] if k in channels else 0.0
-                                         for k in DYNAMIC_ROWS]])
-
-    @staticmethod
-    def _correct(d: FilterDesign, xi: np.ndarray, y: np.ndarray, v: np.ndarray) -> np.ndarray:
-        prior = d.Fd @ xi + d.Gd @ v
-        return prior + d.L @ (y - d.H @ prior)
+    def _design(self, ys: np.ndarray, channels: tuple[int, ...], h_s: float):
+        try:
+            return design(self.A, self.B, noise_std(ys), channels, h_s, self.q_scale)
+        except ValueError as exc:
+            self.failure = str(exc)
+            return None
 
     @property
     def airspeed_ft_s(self) -> float | None:
@@ -230,9 +228,21 @@ class HoldEstimator:
 
     @property
     def running(self) -> bool:
-        return self._xi is not None
+        """It gives the law's z (started, converged, designed)."""
+        return self.design is not None and self._xi is not None
 
     def reset(self) -> None:
-        """Forget the state (re-engage): the next sample starts it again; the design, made
-        from the sensors' noise, is kept."""
-        self._xi = None
+        """Start again from the next readings (re-engage; another sensor set)."""
+        self._xi = self._P = self._start_design = self.design = None
+        self._rows = []
+        self.failure = None
+
+
+def _kalman_step(d: FilterDesign, xi, P, y, v):
+    """One step of the time-varying filter: predict, then correct with the Kalman gain."""
+    prior = d.Fd @ xi + d.Gd @ v
+    P_prior = d.Fd @ P @ d.Fd.T + d.Qd
+    S = d.H @ P_prior @ d.H.T + d.R
+    K = np.linalg.solve(S, d.H @ P_prior).T
+    P_post = P_prior - K @ d.H @ P_prior
+    return prior + K @ (y - d.H @ prior), 0.5 * (P_post + P_post.T)

@@ -169,11 +169,16 @@ PARAMETERS: tuple[ParamDef, ...] = (
     # Learning on noisy sensors (autopilot/learning/antithetic.py; README "Noisy sensors"):
     # the paper's IRL needs near-perfect sensors. Output error on two mirrored windows,
     # measured on the nonlinear VFA at 5 deg with the typical sensors scaled, 10 seeds:
-    # 2 x 240 s at 1e-3 rad/s gave every gain within 1.7e-4 (1/100 of typical) and 5.1e-3
-    # (1/10); 2 x 120 s left one run in ten over each bar. The excitation moved the dihedral
-    # at most 0.43 deg.
+    # 2 x 240 s at 1e-3 rad/s over 0.2-5 rad/s gave every gain within 1.7e-4 (1/100 of
+    # typical) and 5.1e-3 (1/10); 2 x 120 s left one run in ten over each bar. That
+    # excitation moves the dihedral up to 0.43 deg, most of it from its lowest tones, but
+    # they carry what the gain needs: over 0.5-5 rad/s at 1e-3 the fit's own confidence
+    # rejected 2 runs of 4 at 1/10; at 2e-3 it moved the dihedral 0.1-0.2 deg and applied
+    # 4 of 4, one 1.4e-2 from the optimum (over the 1e-2 bar: the slow modes, fitted from
+    # too little, are off by more than the fit's covariance says).
     _i("IRL_METHOD", 0, 0, 1, "", "0 the paper's IRL, 1 output error on +w/-w windows"),
     _r("OE_EXC_RMS", 1e-3, 1e-6, 0.01, "rad/s", "Output error: excitation rms per input"),
+    _r("OE_W_MIN", 0.2, 0.01, 50.0, "rad/s", "Output error: lowest excitation frequency"),
     _r("OE_WINDOW", 240.0, 10.0, 600.0, "s", "Output error: each of the two windows"),
     _r("OE_GAP", 30.0, 0.0, 300.0, "s", "Output error: quiet time between the windows"),
     _r("OE_MAX_GAP", 1e-2, 1e-6, 1.0, "", "Output error: bar on the gain's expected cost gap"),

@@ -12,6 +12,7 @@ The offline ladder (``bench.noise_ladder``) measures the same code without the b
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -22,10 +23,12 @@ from bench.campaigns import Judge, learn, read_gain
 from bench.noise_ladder_services import main as services_main
 from bench.noise_ladder_services import one_run as services_one_run
 from bench.system import flying_system
+from plant_sim.trim import trim_at
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(900)]
 INSTANCE = 252  # no port shared with any other test instance (autopilot/mavlink/links.py)
 INSTANCE_OE = 143
+INSTANCE_HOLD = 161
 ETA_DEG = 6.0
 
 
@@ -85,6 +88,32 @@ def test_output_error_on_1_100_of_typical_learns_within_1e3_through_the_services
         assert "departed" not in svc.plant.log()
 
 
+def test_the_hold_filter_set_over_mavlink_holds_the_dihedral_on_typical_sensors(tmp_path):
+    # HOLD_EST 1 over MAVLink at 5 deg on the full typical noise: the filter designs itself
+    # from 10 s of the bus's readings and takes over; then 150 simulated seconds of hold
+    # with no excitation. Offline the same hold on the measured derivatives wanders 0.9-1.1
+    # deg (0.55-0.62 rms) in 150 s, 0.34-0.41 (0.19-0.20 rms) through the filter
+    # (tests/unit/autopilot/test_hold_filter_flight.py).
+    with flying_system(tmp_path, tmp_path / "state", INSTANCE_HOLD,
+                       plant_args=("--sync", "lockstep", "--eta-deg", "5",
+                                   "--sensors", "typical", "--seed", "2")) as (svc, obs, gcs):
+        assert gcs.set_param("HOLD_EST", 1) == 1
+        t0 = obs.sim_time()
+        obs.wait_sim_time(t0 + 160.0, timeout_s=300)
+        gcs.poll_texts()
+        rows = [r for r in list(obs.rows) if r.time_ns * 1e-9 >= t0]
+        eta_trim = trim_at(math.radians(5.0)).x[5]
+        d = np.degrees([r.eta_rad - eta_trim for r in rows])
+        rms, worst = float(np.sqrt(np.mean(d * d))), float(np.abs(d).max())
+        print(f"hold filter over the bus: dihedral from trim {rms:.3f} deg rms, {worst:.3f} "
+              f"at most, over {len(rows)} samples", flush=True)
+        assert not [t for t in gcs.texts if "hold filter" in t], gcs.texts
+        # measured here: 0.47 at most (seed 2); offline without the filter 0.62 rms, 1.11
+        assert rms < 0.3 and worst < 0.6, (rms, worst)
+        assert obs.status.mode.name == "HOLD"
+        assert "departed" not in svc.plant.log()
+
+
 def test_the_services_ladder_measures_a_run_as_the_offline_ladder_does(tmp_path):
     # bench.noise_ladder_services (the ladder through the services): noise-free the run is
     # applied at the Riccati gain with no excursion; at 1/100 of typical it ends with a
@@ -105,7 +134,8 @@ def test_the_services_ladder_measures_a_run_as_the_offline_ladder_does(tmp_path)
 
 def test_the_services_ladder_cli_refuses_bad_arguments_with_a_message(capsys):
     for bad in (["--seeds", "0"], ["--scales", "-1"], ["--scales", "nan"], ["--algorithm", "3"],
-                ["--method", "oe", "--algorithm", "2"], ["--method", "x"], ["--first-seed", "-1"]):
+                ["--method", "oe", "--algorithm", "2"], ["--method", "x"], ["--first-seed", "-1"],
+                ["--set", "HOLD_EST"], ["--set", "=1"], ["--set", "HOLD_EST=x"]):
         with pytest.raises(SystemExit) as exc:
             services_main(bad)
         assert exc.value.code == 2

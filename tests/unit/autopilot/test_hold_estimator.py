@@ -97,18 +97,19 @@ def test_unbiased_in_steady_flight_away_from_the_design_trim(model):
     assert est.airspeed_ft_s == pytest.approx(75.0, abs=1e-8)
 
 
-def test_reset_restarts_from_readings_without_a_new_design(model):
+def test_reset_starts_over_from_the_next_readings(model):
     rng = np.random.default_rng(7)
     est = he.HoldEstimator(model.A, model.B)
-    for _ in range(he.NOISE_SAMPLES):
-        est.update(*readings(rng, TRIM, np.zeros(7)), np.zeros(2), MISSING, H_S)
-    design = est.design
-    assert est.update(*readings(rng, TRIM, np.zeros(7)), np.zeros(2), MISSING, H_S) is not None
-    est.reset()
     got = [est.update(*readings(rng, TRIM, np.zeros(7)), np.zeros(2), MISSING, H_S)
-           for _ in range(he.INIT_MEAN_SAMPLES + 1)]
-    assert all(g is None for g in got[:he.INIT_MEAN_SAMPLES])
-    assert got[-1] is not None and est.design is design
+           for _ in range(he.NOISE_SAMPLES + 1)]
+    # a mean of the first readings starts it; it converges with the Kalman gain (giving
+    # nothing) until the noise is known; then it gives the law's z
+    assert all(g is None for g in got[:-1]) and got[-1] is not None and est.running
+    est.reset()
+    assert not est.running and est.design is None
+    got = [est.update(*readings(rng, TRIM, np.zeros(7)), np.zeros(2), MISSING, H_S)
+           for _ in range(he.NOISE_SAMPLES + 1)]
+    assert all(g is None for g in got[:-1]) and got[-1] is not None
 
 
 def test_a_bad_sample_is_skipped_and_the_state_kept(model):
@@ -143,8 +144,8 @@ def test_a_model_it_cannot_filter_with_is_refused_with_a_reason(model):
         he.design(A, model.B, TYPICAL_STD, (0, 2), H_S)
     with pytest.raises(ValueError, match="7-state"):
         he.design(model.A[:6, :6], model.B[:6], TYPICAL_STD, (0, 2), H_S)
-    est = he.HoldEstimator(A, model.B, n_noise=20)
+    est = he.HoldEstimator(A, model.B)
     rng = np.random.default_rng(10)
     got = [est.update(*readings(rng, TRIM, np.zeros(7)), np.zeros(2), MISSING, H_S)
-           for _ in range(30)]
+           for _ in range(he.INIT_MEAN_SAMPLES + 5)]
     assert all(g is None for g in got) and est.failure

@@ -103,6 +103,10 @@ def test_output_error_is_refused_with_a_reason_where_it_cannot_run():
     core = AutopilotCore(control_settings(values))  # no design model to start the fit
     out = core.start_learning()
     assert not out.accepted and "design model" in out.reason
+    values.update({"OE_W_MIN": 6.0, "EXC_W_MAX": 5.0})
+    core = AutopilotCore(with_model(control_settings(values), load_design_model()))
+    out = core.start_learning()
+    assert not out.accepted and "OE_W_MIN 6 rad/s is not below EXC_W_MAX 5" in out.reason
 
 
 def test_a_lost_period_rejects_the_run_with_a_reason_and_keeps_the_gain():
