@@ -746,6 +746,7 @@ class AutopilotCore:
             return z
         if self._hold_est_t0 is None:
             self._hold_est_t0 = m.t_s
+            self.events.append(f"hold filter in charge: {est.noise_summary()}")
         return np.concatenate([w, [est.airspeed_ft_s - self.reference_ft_s]])
 
     def _hold_filter_wanted(self) -> bool:

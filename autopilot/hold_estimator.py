@@ -24,6 +24,11 @@ reading as a state (V', h'; theta' and eta' are the q and eta_dot gyros'). The n
 each channel is estimated from its own readings (third differences,
 ``learning.antithetic.noise_std``), so the filter needs no data sheet.
 
+What it does (``python -m bench.hold_wander``): the hold's dihedral wander on ``typical``
+about halves on average (nonlinear plant, 6 seeds, 150 s: 0.42 to 0.23 deg rms), not on
+every seed; what is left is chiefly the vertical speed's noise, which the gain's altitude
+terms chase (``autopilot/learning/README.md``, "The hold on noisy sensors").
+
 Discrete at the control step h (Van Loan), steady-state gain from the filtering Riccati
 equation; one predict-correct per Sensors sample, and the law's z is the filtered state's
 step, not the model's derivative ``W xi``:
@@ -45,6 +50,7 @@ import numpy as np
 from scipy.linalg import expm, solve_discrete_are
 
 from autopilot.learning.antithetic import DYNAMIC_ROWS, KINEMATIC_DUPLICATES, noise_std
+from hfa_bus.units import FT_TO_M
 
 N_X = 7
 N_XI = N_X + len(DYNAMIC_ROWS)
@@ -220,6 +226,22 @@ class HoldEstimator:
         except ValueError as exc:
             self.failure = str(exc)
             return None
+
+    def noise_summary(self) -> str:
+        """The noise the filter was designed for, in SI (what a ground station is told)."""
+        d = self.design
+        if d is None:
+            return "not designed"
+        n = d.noise_std
+        parts = [f"V {n[0] * FT_TO_M:.3g} m/s", f"h {n[2] * FT_TO_M:.3g} m",
+                 f"theta {n[3] * 1e3:.3g} mrad", f"q {n[4] * 1e3:.3g} mrad/s"]
+        units = {0: ("V'", FT_TO_M, "m/s^2"), 1: ("alpha'", 1.0, "rad/s"),
+                 2: ("h'", FT_TO_M, "m/s"), 4: ("q'", 1.0, "rad/s^2"),
+                 6: ("eta_dot'", 1.0, "rad/s^2")}
+        for k, s in zip(d.derivative_channels, d.noise_std[N_X:], strict=True):
+            name, scale, unit = units[k]
+            parts.append(f"{name} {s * scale:.3g} {unit}")
+        return "sensor noise " + ", ".join(parts)
 
     @property
     def airspeed_ft_s(self) -> float | None:

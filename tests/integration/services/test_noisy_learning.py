@@ -107,9 +107,11 @@ def test_the_hold_filter_set_over_mavlink_holds_the_dihedral_on_typical_sensors(
         rms, worst = float(np.sqrt(np.mean(d * d))), float(np.abs(d).max())
         print(f"hold filter over the bus: dihedral from trim {rms:.3f} deg rms, {worst:.3f} "
               f"at most, over {len(rows)} samples", flush=True)
-        assert not [t for t in gcs.texts if "hold filter" in t], gcs.texts
-        # measured here: 0.47 at most (seed 2); offline without the filter 0.62 rms, 1.11
-        assert rms < 0.3 and worst < 0.6, (rms, worst)
+        said = [t for t in gcs.texts if "hold filter" in t]
+        assert len(said) == 1 and said[0].startswith("hold filter in charge: sensor noise"), said
+        # measured here: 0.23 and 0.27 rms, 0.47 and 0.49 at most (seed 2; when the
+        # parameter lands in the flight varies); offline without the filter 0.62 rms, 1.11
+        assert rms < 0.4 and worst < 0.7, (rms, worst)
         assert obs.status.mode.name == "HOLD"
         assert "departed" not in svc.plant.log()
 

@@ -149,3 +149,15 @@ def test_a_model_it_cannot_filter_with_is_refused_with_a_reason(model):
     got = [est.update(*readings(rng, TRIM, np.zeros(7)), np.zeros(2), MISSING, H_S)
            for _ in range(he.INIT_MEAN_SAMPLES + 5)]
     assert all(g is None for g in got) and est.failure
+
+
+def test_the_noise_it_was_designed_for_is_said_in_si(model):
+    est = he.HoldEstimator(model.A, model.B)
+    assert est.noise_summary() == "not designed"
+    est.design = he.design(model.A, model.B, TYPICAL_STD, (0, 2), H_S)
+    assert est.noise_summary() == ("sensor noise V 0.1 m/s, h 0.5 m, theta 2 mrad, "
+                                   "q 2 mrad/s, V' 0.02 m/s^2, h' 0.1 m/s")
+    every = np.concatenate([TYPICAL_STD[:7], [0.0656, 1e-3, 0.328, 2e-3, 3e-3]])
+    est.design = he.design(model.A, model.B, every, (0, 1, 2, 4, 6), H_S)
+    assert est.noise_summary().endswith("alpha' 0.001 rad/s, h' 0.1 m/s, q' 0.002 rad/s^2, "
+                                        "eta_dot' 0.003 rad/s^2")

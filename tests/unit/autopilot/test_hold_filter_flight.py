@@ -7,6 +7,7 @@ import dataclasses
 import math
 
 import numpy as np
+import pytest
 
 from bench import noise_ladder, offline
 
@@ -33,7 +34,10 @@ def test_the_filter_stops_the_dihedral_wander_of_the_hold():
     rms = lambda d: float(np.sqrt(np.mean(d * d)))  # noqa: E731
     assert rms(filtered) < 0.5 * rms(raw), (rms(filtered), rms(raw))
     assert np.abs(filtered).max() < 0.5
-    assert not core.events  # nothing refused
+    # said once, with the noise it estimated from the readings (typical: V 0.1 m/s, ...)
+    assert len(core.events) == 1 and core.events[0].startswith("hold filter in charge: "
+                                                               "sensor noise V 0.")
+    assert "h' 0.1" in core.events[0] or "h' 0.09" in core.events[0], core.events
 
 
 def test_a_filter_it_cannot_design_is_said_and_the_hold_goes_on():
@@ -48,3 +52,19 @@ def test_a_filter_it_cannot_design_is_said_and_the_hold_goes_on():
     assert len([e for e in core.events if e.startswith("hold filter")]) == 1  # said once
     assert abs(plant.sim.x[0] - x_trim[0]) < 0.05  # ft/s: still holding the speed
     assert np.all(np.isfinite(core._u))
+
+
+def test_the_linear_loop_shows_the_same_and_the_bench_refuses_bad_arguments(capsys):
+    """``bench.hold_wander``'s linear closed loop (design model, factory gain), seed 2,
+    150 s: measured 0.54 deg rms on the measured derivatives, 0.17 through the filter."""
+    from bench import hold_wander
+
+    std = hold_wander.typical_std_imperial()
+    np.testing.assert_allclose(std[[0, 2, 7, 8]], [0.328, 1.640, 0.0656, 0.328], rtol=1e-3)
+    raw = hold_wander._rms(hold_wander.linear_wander(std, False, 170.0, 2))
+    filtered = hold_wander._rms(hold_wander.linear_wander(std, True, 170.0, 2))
+    assert filtered < 0.5 * raw, (filtered, raw)
+    for bad in (["--seconds", "5"], ["--seconds", "nan"], ["--seeds", "0"]):
+        with pytest.raises(SystemExit) as exc:
+            hold_wander.main(bad)
+        assert exc.value.code == 2 and "error" in capsys.readouterr().err
