@@ -172,10 +172,10 @@ PARAMETERS: tuple[ParamDef, ...] = (
     # 2 x 240 s at 1e-3 rad/s over 0.2-5 rad/s gave every gain within 1.7e-4 (1/100 of
     # typical) and 5.1e-3 (1/10); 2 x 120 s left one run in ten over each bar. That
     # excitation moves the dihedral up to 0.43 deg, most of it from its lowest tones, but
-    # they carry what the gain needs: over 0.5-5 rad/s at 1e-3 the fit's own confidence
-    # rejected 2 runs of 4 at 1/10; at 2e-3 it moved the dihedral 0.1-0.2 deg and applied
-    # 4 of 4, one 1.4e-2 from the optimum (over the 1e-2 bar: the slow modes, fitted from
-    # too little, are off by more than the fit's covariance says).
+    # they carry what the gain needs: offline at 1/10 over 0.5-5 rad/s, at 1e-3 the fit's
+    # own confidence rejected 1 run of 2; at 2e-3 it moved the dihedral 0.07-0.2 deg,
+    # rejected 2 of 6 and applied one gain 1.4e-2 from the optimum (over the 1e-2 bar: the
+    # slow modes, fitted from too little, are off by more than the fit's covariance says).
     _i("IRL_METHOD", 0, 0, 1, "", "0 the paper's IRL, 1 output error on +w/-w windows"),
     _r("OE_EXC_RMS", 1e-3, 1e-6, 0.01, "rad/s", "Output error: excitation rms per input"),
     _r("OE_W_MIN", 0.2, 0.01, 50.0, "rad/s", "Output error: lowest excitation frequency"),
