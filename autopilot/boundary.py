@@ -29,6 +29,7 @@ from hfa_bus.messages import (
     STATE_DERIVATIVE_FIELDS,
     STATE_FIELDS,
     burst_field,
+    signal_unit,
 )
 from hfa_bus.units import LBF_TO_N, M_TO_FT
 
@@ -36,6 +37,14 @@ _STATE_FROM_SI = np.array([M_TO_FT, 1.0, M_TO_FT, 1.0, 1.0, 1.0, 1.0])
 _INPUT_FROM_SI = np.array([1.0 / LBF_TO_N, 1.0, 1.0, 1.0, 1.0])
 _SENSORS_FROM_SI = np.concatenate([_STATE_FROM_SI, _STATE_FROM_SI, _INPUT_FROM_SI,
                                    _INPUT_FROM_SI])
+
+
+def state_in_si(i: int, value: float, derivative: bool = False) -> tuple[float, str]:
+    """State ``i``'s imperial ``value`` (or its derivative's) in SI, and the bus's unit."""
+    field = (STATE_DERIVATIVE_FIELDS if derivative else STATE_FIELDS)[i]
+    return float(value) / _STATE_FROM_SI[i], signal_unit(field)
+
+
 LEARNER_STATE_IDX = (0, 1, 2, 3, 4, 5, 6)
 """x_c = [V, alpha, h, theta, q, eta, eta_dot] within the 7-state vector: the paper's x_p
 with the altitude kept (``autopilot.core``)."""

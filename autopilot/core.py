@@ -324,10 +324,9 @@ class AutopilotCore:
         self._steadiness.limits = limits
         est = self._hold_est
         if self._hold_filter_wanted() and (est is None or est.failure is None) and not (
-                est is not None and est.running
-                and self._hold_est_t0 is not None and self._last_t is not None
-                and self._last_t - self._hold_est_t0 >= self.s.steady_time_s):
-            # the law changes when the filter takes over: steady means steady under it
+                est is not None and est.running):
+            # the law changes when the filter takes over; the steady window restarts then
+            # (``_estimated_z``), so steady means steady under the filter's law
             return False, "the hold filter is starting"
         return self._steadiness.verdict()
 
@@ -633,7 +632,6 @@ class AutopilotCore:
             self._svf = None  # the state-variable filters restart at rest here too
             if self._hold_est is not None:
                 self._hold_est.reset()
-                self._hold_est_t0 = None
             if self.filters is not None:
                 # The filters run on the rates and start at rest (w = zeta' = 0): the
                 # parameterization x_p = M_u zeta_u + M_y zeta_y (Lemma 2) holds for
@@ -741,11 +739,12 @@ class AutopilotCore:
         w = est.update(m.x, m.x_dot, m.u_rate[_U_P], m.missing_derivatives, h)
         if est.failure is not None and failure is None:
             self.events.append(f"hold filter not used: {est.failure}")
-        if w is None:
-            self._hold_est_t0 = None if not est.running else self._hold_est_t0
+        if w is None:  # starting, failed or restarted (a skipped sample keeps it in charge)
+            self._hold_est_in_charge = self._hold_est_in_charge and est.running
             return z
-        if self._hold_est_t0 is None:
-            self._hold_est_t0 = m.t_s
+        if not self._hold_est_in_charge:
+            self._hold_est_in_charge = True
+            self._steadiness.reset()  # what was steady under the measured z proves nothing
             self.events.append(f"hold filter in charge: {est.noise_summary()}")
         return np.concatenate([w, [est.airspeed_ft_s - self.reference_ft_s]])
 
@@ -753,8 +752,8 @@ class AutopilotCore:
         return bool(self.s.hold_estimator and self.s.algorithm == 1 and self.s.oe_model)
 
     _hold_est: HoldEstimator | None = None
-    _hold_est_t0: float | None = None
-    """When the filter took over the law (None: not in charge)."""
+    _hold_est_in_charge: bool = False
+    """The filter gave the law's z at the last step (its take-over is said once)."""
 
     # -- noisy sensors: state-variable filters (learning/state_filters.py) --------------
     def _use_svf(self, m: Measurement) -> bool:

@@ -49,8 +49,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm, solve_discrete_are
 
+from autopilot.boundary import state_in_si
 from autopilot.learning.antithetic import DYNAMIC_ROWS, KINEMATIC_DUPLICATES, noise_std
-from hfa_bus.units import FT_TO_M
 
 N_X = 7
 N_XI = N_X + len(DYNAMIC_ROWS)
@@ -65,6 +65,10 @@ INIT_MEAN_SAMPLES = 50
 """The filter starts from the mean of this many readings (and again after a reset)."""
 START_COVARIANCE = 100.0
 """Its starting covariance: this times the steady-state one (10x the steady error std)."""
+_SYMBOLS = ("V", "alpha", "h", "theta", "q", "eta", "eta_dot")
+SUMMARY_STATES = (0, 2, 3, 4)
+"""The states whose noise the take-over text names (V, h, theta, q: one per kind of sensor;
+all of them would pass the 250 bytes a STATUSTEXT carries)."""
 MIN_NOISE = 1e-9
 """Floor of a channel's noise std (exact sensors would make the Riccati equation singular)."""
 
@@ -211,8 +215,7 @@ class HoldEstimator:
                 self._rows = []
             return None
         d = self.design
-        prior = d.Fd @ self._xi + d.Gd @ v
-        post = prior + d.L @ (y - d.H @ prior)
+        post = _correct(d, _predict(d, self._xi, v), d.L, y)  # the steady-state gain
         if not np.all(np.isfinite(post)):
             self.reset()
             return None
@@ -232,15 +235,16 @@ class HoldEstimator:
         d = self.design
         if d is None:
             return "not designed"
-        n = d.noise_std
-        parts = [f"V {n[0] * FT_TO_M:.3g} m/s", f"h {n[2] * FT_TO_M:.3g} m",
-                 f"theta {n[3] * 1e3:.3g} mrad", f"q {n[4] * 1e3:.3g} mrad/s"]
-        units = {0: ("V'", FT_TO_M, "m/s^2"), 1: ("alpha'", 1.0, "rad/s"),
-                 2: ("h'", FT_TO_M, "m/s"), 4: ("q'", 1.0, "rad/s^2"),
-                 6: ("eta_dot'", 1.0, "rad/s^2")}
-        for k, s in zip(d.derivative_channels, d.noise_std[N_X:], strict=True):
-            name, scale, unit = units[k]
-            parts.append(f"{name} {s * scale:.3g} {unit}")
+        rows = [(k, False, d.noise_std[k]) for k in SUMMARY_STATES] + [
+            (k, True, std) for k, std in zip(d.derivative_channels, d.noise_std[N_X:],
+                                             strict=True)]
+        parts = []
+        for k, derivative, std in rows:
+            value, unit = state_in_si(k, std, derivative)
+            if unit.startswith("rad"):  # attitude and gyro noise read best in milli-units
+                value, unit = 1e3 * value, "m" + unit
+            prime = "'" if derivative else ""
+            parts.append(f"{_SYMBOLS[k]}{prime} {value:.3g} {unit}")
         return "sensor noise " + ", ".join(parts)
 
     @property
@@ -262,9 +266,18 @@ class HoldEstimator:
 
 def _kalman_step(d: FilterDesign, xi, P, y, v):
     """One step of the time-varying filter: predict, then correct with the Kalman gain."""
-    prior = d.Fd @ xi + d.Gd @ v
     P_prior = d.Fd @ P @ d.Fd.T + d.Qd
     S = d.H @ P_prior @ d.H.T + d.R
     K = np.linalg.solve(S, d.H @ P_prior).T
     P_post = P_prior - K @ d.H @ P_prior
-    return prior + K @ (y - d.H @ prior), 0.5 * (P_post + P_post.T)
+    return _correct(d, _predict(d, xi, v), K, y), 0.5 * (P_post + P_post.T)
+
+
+def _predict(d: FilterDesign, xi, v):
+    """The model's step: ``xi- = Fd xi + Gd v``."""
+    return d.Fd @ xi + d.Gd @ v
+
+
+def _correct(d: FilterDesign, prior, gain, y):
+    """The measurement's correction: ``xi+ = xi- + gain (y - H xi-)``."""
+    return prior + gain @ (y - d.H @ prior)

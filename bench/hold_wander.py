@@ -10,12 +10,14 @@ No excitation, the factory gain at 5 deg, ``typical`` sensors, seeded:
   (``bench.noise_ladder.steady_vehicle``), from trim, after the steady wait.
 
     python -m bench.hold_wander [--seconds 150] [--seeds 6] [--channels]
+    python -m bench.hold_wander --transfer   # why: the closed loop's slow pair
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import expm
@@ -25,55 +27,118 @@ from autopilot.baseline import load_design_model, with_model
 from autopilot.parameters import ParameterStore
 from autopilot.settings import control_settings
 from bench import noise_ladder, offline
-from hfa_bus.units import M_TO_FT
+from plant_sim.boundary import STATE_TO_SI
 from plant_sim.sensors import CHANNEL_NAMES, TYPICAL
 
 H_S = 0.01
 CHANNELS = ("airspeed", "alpha", "altitude", "theta", "q", "eta", "eta_dot", "d_airspeed",
             "d_altitude")
 """The channels ``typical`` measures (the 7 states, V', h'), in the filter's order."""
-_SI_TO_FT = {"airspeed": M_TO_FT, "altitude": M_TO_FT, "d_airspeed": M_TO_FT,
-             "d_altitude": M_TO_FT}
+MISSING = (1 << 1) | (1 << 4) | (1 << 6)
+"""``typical``'s derivatives not measured (alpha', q', eta_dot'), as ``Sensors`` flags them."""
 
 
 def typical_std_imperial() -> np.ndarray:
     """``typical``'s noise std per channel of :data:`CHANNELS`, in the model's units."""
-    assert set(CHANNELS) <= set(CHANNEL_NAMES)
-    return np.array([TYPICAL.channels[c].std * _SI_TO_FT.get(c, 1.0) for c in CHANNELS])
+    slots = [CHANNEL_NAMES.index(c) for c in CHANNELS]  # slot j is state j % 7 or its x'
+    return np.array([TYPICAL.channels[CHANNEL_NAMES[j]].std / STATE_TO_SI[j % 7]
+                     for j in slots])
 
 
-def linear_wander(std: np.ndarray, filtered: bool, seconds: float, seed: int) -> np.ndarray:
-    """The dihedral (deg) of the linear closed loop, every step after the first 20 s."""
-    model = load_design_model()
-    values = ParameterStore().values()
-    K = with_model(control_settings(values), model).factory_K
+def readings(rng, x, x_dot, std):
+    """What sensors of noise ``std`` (:data:`CHANNELS`) publish for the true ``x``, ``x'``
+    (NaN: not measured; theta' and eta' are the q and eta_dot gyros' readings)."""
+    y = x + rng.normal(0.0, 1.0, 7) * std[:7]
+    yd = np.full(7, np.nan)
+    yd[0] = x_dot[0] + rng.normal() * std[7]
+    yd[2] = x_dot[2] + rng.normal() * std[8]
+    yd[3], yd[5] = y[4], y[6]
+    return y, yd
+
+
+@dataclass
+class LinearStep:
+    """One step of :func:`linear_flight`: the truth, the readings, the filter and its z."""
+
+    k: int
+    x: np.ndarray
+    x_dot: np.ndarray
+    y: np.ndarray
+    yd: np.ndarray
+    est: he.HoldEstimator
+    w: np.ndarray | None
+    """The filter's step (the law's x'), None until it runs."""
+    s: np.ndarray
+    """The deviation [x; u] from the model's trim after the step's rate was applied."""
+
+
+def linear_flight(model, std, seconds: float, seed: int, law, trim=None):
+    """The design model (exact discretization: u ramps at the rate v over each step) read
+    by sensors of noise ``std`` and filtered by a ``HoldEstimator``; every step the rate is
+    ``law(step)`` (the 2 design inputs' v; ``step`` a :class:`LinearStep`), and the step is
+    yielded once v has moved the model. ``trim`` (absolute states) is added to what the
+    sensors read (the filter works on absolute values)."""
     A, B = model.A, model.B
     M = np.zeros((11, 11))
     M[:7, :7], M[:7, 7:9], M[7:9, 9:] = A, B, np.eye(2)
-    E = expm(M * H_S)  # x and u over one step with the rate v held (the plant ramps)
+    E = expm(M * H_S)
     rng = np.random.default_rng(seed)
-    est = he.HoldEstimator(A, B) if filtered else None
-    missing = (1 << 1) | (1 << 4) | (1 << 6)
+    est = he.HoldEstimator(A, B)
+    trim = np.zeros(7) if trim is None else np.asarray(trim, float)
     s, v = np.zeros(9), np.zeros(2)
-    out = []
-    for _ in range(int(seconds / H_S)):
-        x, u = s[:7], s[7:]
-        x_dot = A @ x + B @ u
-        y = x + rng.normal(0.0, 1.0, 7) * std[:7]
-        yd = np.full(7, np.nan)
-        yd[0] = x_dot[0] + rng.normal() * std[7]
-        yd[2] = x_dot[2] + rng.normal() * std[8]
-        yd[3], yd[5] = y[4], y[6]
-        w = est.update(y, yd, v, missing, H_S) if est is not None else None
-        if w is None:  # the measured derivatives (alpha', q', eta_dot' exact here)
-            z = np.concatenate([x_dot, [x[0] + rng.normal() * std[0]]])
-            z[0], z[2] = yd[0], yd[2]
-        else:
-            z = np.concatenate([w, [est.airspeed_ft_s]])
-        v = -(K @ z)
+    for k in range(int(seconds / H_S)):
+        x, x_dot = trim + s[:7], A @ s[:7] + B @ s[7:]
+        y, yd = readings(rng, x, x_dot, std)
+        w = est.update(y, yd, v, MISSING, H_S)  # v: the rate over the step that ended
+        step = LinearStep(k, x, x_dot, y, yd, est, w, s)
+        v = np.asarray(law(step), float)
         s = E[:9, :9] @ s + E[:9, 9:] @ v
-        out.append(math.degrees(s[5]))
+        step.s = s
+        yield step
+
+
+def linear_wander(std: np.ndarray, filtered: bool, seconds: float, seed: int) -> np.ndarray:
+    """The dihedral (deg) of the linear closed loop, every step after the first 20 s: the
+    law of ``autopilot.core`` on the filter's z, or on the measured derivatives (alpha',
+    q', eta_dot' exact here)."""
+    model = load_design_model()
+    K = with_model(control_settings(ParameterStore().values()), model).factory_K
+    rng = np.random.default_rng(seed + 1_000_003)  # the unfiltered law's own pitot reading
+
+    def law(st: LinearStep) -> np.ndarray:
+        if filtered and st.w is not None:
+            z = np.concatenate([st.w, [st.est.airspeed_ft_s]])
+        else:
+            z = np.concatenate([st.x_dot, [st.x[0] + rng.normal() * std[0]]])
+            z[0], z[2] = st.yd[0], st.yd[2]
+        return -(K @ z)
+
+    out = [math.degrees(st.s[5]) for st in linear_flight(model, std, seconds, seed, law)]
     return np.array(out[int(20.0 / H_S):])
+
+
+def closed_loop(model, K) -> np.ndarray:
+    """The linear closed loop's matrix on ``s = [x - x_eq; integral of e]`` (8 x 8): the
+    design model under ``u = -K_x x - K_i int(V - V_ref)``, the position form of the
+    velocity-form law (seed paper eq. (20))."""
+    A, B = model.A, model.B
+    Acl = np.zeros((8, 8))
+    Acl[:7, :7] = A - B @ K[:, :7]
+    Acl[:7, 7:] = -B @ K[:, 7:8]
+    Acl[7, 0] = 1.0
+    return Acl
+
+
+def dihedral_per_estimate_error(model, K, omega_rad_s: float) -> np.ndarray:
+    """|eta / e_k| at ``omega_rad_s`` (deg per unit of state k, imperial), k = 0..6: how
+    far the dihedral moves per unit error of the law's estimate of each state, a sine at
+    that frequency (an airspeed error also enters the integral of e)."""
+    Acl = closed_loop(model, K)
+    Bd = np.zeros((8, 7))
+    Bd[:7, :] = -model.B @ K[:, :7]  # u = -K_x (x + e_x): the law acts on the estimate
+    Bd[7, 0] = 1.0                    # and integrates the estimated airspeed's error
+    G = np.linalg.solve(1j * omega_rad_s * np.eye(8) - Acl, Bd)
+    return np.degrees(np.abs(G[5]))
 
 
 def nonlinear_wander(hold_est: int, seconds: float, seed: int) -> np.ndarray:
@@ -97,7 +162,13 @@ def main(argv=None) -> int:
     p.add_argument("--seeds", type=int, default=6)
     p.add_argument("--channels", action="store_true",
                    help="also the linear loop with each channel's noise cut to 1/100")
+    p.add_argument("--transfer", action="store_true",
+                   help="only the closed loop's poles and the dihedral per unit estimate "
+                        "error by state and frequency (no simulation)")
     args = p.parse_args(argv)
+    if args.transfer:
+        _print_transfer()
+        return 0
     if not (math.isfinite(args.seconds) and 30.0 <= args.seconds <= 3600.0) or args.seeds < 1:
         p.error("--seconds in 30..3600, --seeds >= 1")
     std = typical_std_imperial()
@@ -119,6 +190,20 @@ def main(argv=None) -> int:
               "from trim, max/rms " + ", ".join(f"{np.abs(d).max():.2f}/{_rms(d):.2f}"
                                                for d in runs) + " deg", flush=True)
     return 0
+
+
+def _print_transfer() -> None:
+    model = load_design_model()
+    K = with_model(control_settings(ParameterStore().values()), model).factory_K
+    poles = sorted(np.linalg.eigvals(closed_loop(model, K)), key=lambda p: abs(p.real))
+    print("closed-loop poles (rad/s): " + ", ".join(f"{p.real:.4f}{p.imag:+.4f}j"
+                                                   for p in poles if p.imag >= 0))
+    names = ("V ft/s", "alpha rad", "h ft", "theta rad", "q rad/s", "eta rad",
+             "eta_dot rad/s")
+    print("dihedral (deg) per unit estimate error: " + " | ".join(names))
+    for w in (0.0, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0):
+        g = dihedral_per_estimate_error(model, K, w)
+        print(f"  {w:5.2f} rad/s: " + "  ".join(f"{x:.3g}" for x in g))
 
 
 if __name__ == "__main__":

@@ -368,6 +368,11 @@ ACTUATOR_RATE_FIELDS = ("d_thrust_n_s", "d_delta_ac_rad_s", "d_delta_ao_rad_s",
 """Names of du/dt, same order as ACTUATOR_FIELDS."""
 
 
+def signal_unit(name: str) -> str:
+    """The SI unit of the shared signal ``name`` (e.g. ``"m/s"`` for ``airspeed_m_s``)."""
+    return _SIGNALS[name][0]
+
+
 def _sig(name: str, meaning_prefix: str = "") -> Any:
     """A float64 field for the shared signal ``name`` (must equal the attribute name)."""
     unit, meaning, lo, hi = _SIGNALS[name]

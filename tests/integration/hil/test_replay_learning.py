@@ -99,16 +99,25 @@ def start_learning(port: int) -> None:
         hb = conn.wait_heartbeat(timeout=30)
         assert hb is not None, "no heartbeat from the autopilot"
         deadline = time.monotonic() + STEADY_WAIT_S
+        texts: list[str] = []  # the autopilot says why it refuses (STATUSTEXT)
         while True:  # refused while the autopilot's steady window (10 s) is not full
             conn.mav.command_long_send(hb.get_srcSystem(), 1,
                                        mavlink.MAV_CMD_DO_AUTOTUNE_ENABLE, 0, 1, 0, 0, 0, 0,
                                        0, 0)
-            ack = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=5)
+            ack = None
+            wait_until = time.monotonic() + 5.0
+            while ack is None and time.monotonic() < wait_until:
+                m = conn.recv_match(type=["COMMAND_ACK", "STATUSTEXT"], blocking=True,
+                                    timeout=max(0.1, wait_until - time.monotonic()))
+                if m is not None and m.get_type() == "STATUSTEXT":
+                    texts.append(m.text)
+                elif m is not None:
+                    ack = m
             if (ack is None or ack.result == mavlink.MAV_RESULT_ACCEPTED
                     or time.monotonic() > deadline):
                 break
             time.sleep(1.0)
-        assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, ack
+        assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED, (ack, texts[-5:])
     finally:
         conn.close()
 
@@ -145,7 +154,10 @@ def test_replay_stub_drives_the_autopilot_through_a_learning_episode(spawn, tmp_
                           str(EPISODE_DEADLINE_S + 30), "--out", str(recording),
                           "--mode", "client", "--connect", plant_ep])
         assert recorder.wait_line(60).startswith("recording the plant of")
-        time.sleep(11.0)  # a full steady window (10 s) in the recording before the episode
+        # a full steady window (10 s) in the recording before the episode, and margin: the
+        # fresh autopilot of the replay may miss the first samples and must be steady
+        # before the recorded excitation begins (after it, it refuses for good)
+        time.sleep(15.0)
         start_sim_ns = watch.sim_ns
         start_learning(tcp_port)
         watch.wait("the recorded episode to finish", lambda: watch.phases[-1:] and (
@@ -174,8 +186,9 @@ def test_replay_stub_drives_the_autopilot_through_a_learning_episode(spawn, tmp_
     watch = Watch(replay_ep)
     try:
         assert replay.wait_line(60).startswith("replaying")
-        watch.wait("the replayed time of the first learning start",
-                   lambda: watch.sim_ns >= start_sim_ns, 60)
+        watch.wait("the replayed time of the first learning start, less the 1 Hz "
+                   "heartbeat the command waits for",
+                   lambda: watch.sim_ns >= start_sim_ns - 1_000_000_000, 60)
         start_learning(tcp_port)
         watch.wait("the replayed episode to finish", lambda: watch.phases[-1:] and (
             watch.phases[-1] in DONE), EPISODE_DEADLINE_S)

@@ -7,16 +7,15 @@ import math
 
 import numpy as np
 import pytest
-from scipy.linalg import expm
 
 from autopilot import hold_estimator as he
 from autopilot.baseline import load_design_model
+from bench import hold_wander as hw
+from bench.hold_wander import H_S, MISSING, typical_std_imperial
 
-H_S = 0.01
 TRIM = np.array([68.0, 0.0489, 40000.0, 0.0489, 0.0, 0.0873, 0.0])
-TYPICAL_STD = np.array([0.328, 2e-3, 1.64, 2e-3, 2e-3, 2e-3, 2e-3, 0.0656, 0.328])
+TYPICAL_STD = typical_std_imperial()
 """``typical`` in imperial units: the 7 states, then V' and h' (``plant_sim/sensors.py``)."""
-MISSING = (1 << 1) | (1 << 4) | (1 << 6)  # alpha', q', eta_dot' not measured
 
 
 @pytest.fixture(scope="module")
@@ -25,37 +24,24 @@ def model():
 
 
 def readings(rng, x, x_dot, std=TYPICAL_STD):
-    """What the ``typical`` sensors publish for the true ``x``, ``x'`` (NaN: not measured;
-    theta' and eta' are the q and eta_dot gyros' readings)."""
-    y = x + rng.normal(0.0, 1.0, 7) * std[:7]
-    yd = np.full(7, np.nan)
-    yd[0] = x_dot[0] + rng.normal() * std[7]
-    yd[2] = x_dot[2] + rng.normal() * std[8]
-    yd[3], yd[5] = y[4], y[6]
-    return y, yd
+    return hw.readings(rng, x, x_dot, std)
 
 
 def fly_linear(model, seconds: float, seed: int = 3):
     """The design model flown open loop on a small multisine, read by ``typical`` sensors
     through the filter: ``(estimator, [(x_hat - x, z, x')])`` once the filter runs."""
-    A, B = model.A, model.B
     rng = np.random.default_rng(seed)
-    M = np.zeros((11, 11))
-    M[:7, :7], M[:7, 7:9], M[7:9, 9:] = A, B, np.eye(2)
-    E = expm(M * H_S)  # exact: u ramps at v over each step
-    s = np.zeros(9)
-    est = he.HoldEstimator(A, B)
     w = np.array([0.3, 0.7, 1.3, 2.9, 5.1])
     phase = rng.uniform(0.0, 2 * math.pi, (2, 5))
-    out = []
-    for k in range(int(seconds / H_S)):
-        v = 1e-3 * np.sin(w * k * H_S + phase).sum(axis=1) / math.sqrt(2.5)
-        s = E[:9, :9] @ s + E[:9, 9:] @ v
-        x, x_dot = TRIM + s[:7], A @ s[:7] + B @ s[7:]
-        y, yd = readings(rng, x, x_dot)
-        z = est.update(y, yd, v, MISSING, H_S)
-        if z is not None:
-            out.append((est._xi[:7] - x, z, x_dot))
+
+    def multisine(st):
+        return 1e-3 * np.sin(w * st.k * H_S + phase).sum(axis=1) / math.sqrt(2.5)
+
+    out, est = [], None
+    for st in hw.linear_flight(model, TYPICAL_STD, seconds, seed, multisine, TRIM):
+        est = st.est
+        if st.w is not None:
+            out.append((est._xi[:7] - st.x, st.w, st.x_dot))
     return est, out
 
 
@@ -159,5 +145,5 @@ def test_the_noise_it_was_designed_for_is_said_in_si(model):
                                    "q 2 mrad/s, V' 0.02 m/s^2, h' 0.1 m/s")
     every = np.concatenate([TYPICAL_STD[:7], [0.0656, 1e-3, 0.328, 2e-3, 3e-3]])
     est.design = he.design(model.A, model.B, every, (0, 1, 2, 4, 6), H_S)
-    assert est.noise_summary().endswith("alpha' 0.001 rad/s, h' 0.1 m/s, q' 0.002 rad/s^2, "
-                                        "eta_dot' 0.003 rad/s^2")
+    assert est.noise_summary().endswith("alpha' 1 mrad/s, h' 0.1 m/s, q' 2 mrad/s^2, "
+                                        "eta_dot' 3 mrad/s^2")
