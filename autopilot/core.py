@@ -63,6 +63,12 @@ SVF_DEFAULT_RAD_S = 10.0
 """Corner of the state-variable filters when the sensors leave derivatives out."""
 EXCURSION_LOWPASS_S = 0.25
 """Time constant of the low-pass through which the excursion stop sees V and the dihedral."""
+EXCURSION_NOISE_S = 5.0
+"""Time constant over which the excursion stop estimates the readings' noise variance."""
+EXCURSION_NOISE_SIGMAS = 3.0
+"""The stop's limits are lowered by this many sigma of the low-passed readings' noise: on
+``typical`` (2 mrad) 0.07 deg of the dihedral's 0.5, so the aircraft, not the reading,
+stays within 0.5 (a stop at the reading's 0.50 let the truth reach 0.505)."""
 A2_ORDER = 6
 """Algorithm 2's filter order: the paper's 6-state design model (no h). With the altitude
 (order 7) the 297-column data were rank deficient (294..296): h is barely observable
@@ -666,7 +672,7 @@ class AutopilotCore:
                 and ep.phase is LearningPhase.EXCITATION and self._prev[2]):
             ep.add_step(m.step, Z_step, V_step, h_sub)
         exploring = ep is not None and ep.phase is LearningPhase.EXCITATION
-        smooth = self._smooth_excursion_signals(m, h)
+        smooth = self._smooth_excursion_signals(m, h, exploring)
         if exploring and self._excursion(m, smooth):
             exploring = False
         v = -self.gain_in_use() @ z_law
@@ -688,22 +694,38 @@ class AutopilotCore:
         self._prev = (m.step, Z_step[-1], exploring, m.u[idx].copy())
         return self._u.copy()
 
-    def _smooth_excursion_signals(self, m: Measurement, h: float) -> tuple[float, float]:
+    def _smooth_excursion_signals(self, m: Measurement, h: float,
+                                  exploring: bool = False) -> tuple[float, float]:
         """V and the dihedral through a first-order low-pass (``EXCURSION_LOWPASS_S``),
         every step, so that the excursion stop judges the aircraft, not a noisy sample:
         on the ``typical`` sensors single samples of the pitot (0.1 m/s rms) moved 0.54
         m/s from the start while the airspeed moved 0.01 m/s, and stopped the run. The
-        filter leaves sqrt(h / (2 tau)) = 0.14 of the noise (0.014 m/s, 0.3 mrad)."""
+        filter leaves sqrt(h / (2 tau)) = 0.14 of the noise (0.014 m/s, 0.3 mrad). The
+        readings' noise is estimated here too, in the hold only (what the excitation moves
+        is not noise), for the stop's margin (``_excursion_margin``)."""
         x = (float(m.x[0]), float(m.x[5]) if m.full_state else math.nan)
         lp = self._exc_lowpass
         if lp is None:
             self._exc_lowpass = x
+            self._exc_noise_var = (0.0, 0.0)
             return x
         a = min(1.0, h / EXCURSION_LOWPASS_S)
+        b = 0.0 if exploring else min(1.0, h / EXCURSION_NOISE_S)
+        # what the low-pass takes out of a reading is (nearly all) the reading's noise
+        self._exc_noise_var = tuple(
+            vi + b * ((xi - li) ** 2 - vi) if math.isfinite(xi - li) else vi
+            for xi, li, vi in zip(x, lp, self._exc_noise_var, strict=True))
         # a channel that was not finite (no dihedral in output-only flight) restarts
         self._exc_lowpass = tuple(
             li + a * (xi - li) if math.isfinite(li) else xi for xi, li in zip(x, lp, strict=True))
         return self._exc_lowpass
+
+    def _excursion_margin(self, k: int, h: float) -> float:
+        """What the low-pass's noise may add to a move from the origin, channel ``k``:
+        ``EXCURSION_NOISE_SIGMAS`` sigma of the difference of two low-passed readings,
+        ``sigma sqrt(2 a / (2 - a))`` for white noise of std sigma (``a = h / tau``)."""
+        a = min(1.0, h / EXCURSION_LOWPASS_S)
+        return EXCURSION_NOISE_SIGMAS * math.sqrt(self._exc_noise_var[k] * 2.0 * a / (2.0 - a))
 
     def _excursion(self, m: Measurement, smooth: tuple[float, float]) -> bool:
         """Stop an excitation that moved V or the dihedral too far (and say so)."""
@@ -713,10 +735,16 @@ class AutopilotCore:
         v0, eta0 = self._exc_origin
         dv = abs(smooth[0] - v0)
         deta = abs(smooth[1] - eta0) if m.full_state else 0.0
-        if dv <= self.s.excursion_airspeed_ft_s and not deta > self.s.excursion_eta_rad:
+        h = self._h()
+        # judged with the noise's margin, so that the aircraft stays within the limits
+        v_limit = max(0.0, self.s.excursion_airspeed_ft_s - self._excursion_margin(0, h))
+        eta_limit = max(0.0, self.s.excursion_eta_rad - self._excursion_margin(1, h))
+        if dv <= v_limit and not deta > eta_limit:
             return False
-        what = (f"airspeed moved {dv * 0.3048:.2f} m/s" if dv > self.s.excursion_airspeed_ft_s
-                else f"dihedral moved {math.degrees(deta):.2f} deg")
+        what = (f"airspeed moved {dv * 0.3048:.2f} m/s (limit {v_limit * 0.3048:.2f} on "
+                "these sensors)" if dv > v_limit else
+                f"dihedral moved {math.degrees(deta):.2f} deg (limit "
+                f"{math.degrees(eta_limit):.2f} on these sensors)")
         self.episode.abort(f"excitation stopped: {what}")
         self.events.append(f"learning rejected: excitation stopped: {what}")
         self._behaviour_K = None
@@ -827,6 +855,7 @@ class AutopilotCore:
 
     _exc_origin: tuple[float, float] | None = None
     _exc_lowpass: tuple[float, float] | None = None
+    _exc_noise_var: tuple[float, float] = (0.0, 0.0)
     _svf: StateVariableFilters | None = None
     _svf_prev: np.ndarray | None = None
     _svf_h: float = 0.01

@@ -79,8 +79,9 @@ def one_run(tmp: Path, scale: float, seed: int, algorithm: int = 1,
     # while the excitation ran (the status says so at 2 Hz), from where it started
     exc = [r for r in rows if span and span[0] <= r.time_ns * 1e-9 <= span[1] + 0.5]
     in_exc = (max(abs(r.eta_rad - exc[0].eta_rad) for r in exc) if exc else math.nan)
+    in_exc_trim = (max(abs(r.eta_rad - x_trim[5]) for r in exc) if exc else math.nan)
     return LadderRun(scale, seed, outcome, judge.gap(K, eta_deg), float(dv),
-                     math.degrees(deta), math.degrees(in_exc))
+                     math.degrees(deta), math.degrees(in_exc), math.degrees(in_exc_trim))
 
 
 def ladder(scales=SCALES, seeds=range(10), algorithm: int = 1, on_run=None,
@@ -133,8 +134,8 @@ def main(argv=None) -> int:
     def show(r: LadderRun) -> None:
         print(f"scale {r.scale:g} seed {r.seed}: {r.outcome[:160]}, gap {r.gap:.2e}, "
               f"V {r.airspeed_excursion_m_s:.3f} m/s, eta {r.dihedral_excursion_deg:.3f} deg "
-              f"from trim, {r.dihedral_in_excitation_deg:.3f} deg in the excitation from its "
-              "start", flush=True)
+              f"from trim, in the excitation {r.dihedral_in_excitation_deg:.3f} deg from its "
+              f"start and {r.dihedral_in_excitation_from_trim_deg:.3f} from trim", flush=True)
 
     runs = ladder(args.scales, range(args.first_seed, args.first_seed + args.seeds),
                   args.algorithm, on_run=show, method=args.method, instance=args.instance,
@@ -144,10 +145,12 @@ def main(argv=None) -> int:
     print("| --- | --- | --- | --- | --- | --- | --- |")
     print("\n".join(summary_rows(runs)))
     for scale in sorted({r.scale for r in runs}):
-        during = [r.dihedral_in_excitation_deg for r in runs
-                  if r.scale == scale and math.isfinite(r.dihedral_in_excitation_deg)]
-        print(f"scale {scale:g}: dihedral in the excitation, from its start: at most "
-              f"{max(during):.3f} deg ({len(during)} runs excited)" if during
+        excited = [r for r in runs
+                   if r.scale == scale and math.isfinite(r.dihedral_in_excitation_deg)]
+        print(f"scale {scale:g}: dihedral in the excitation at most "
+              f"{max(r.dihedral_in_excitation_deg for r in excited):.3f} deg from its start, "
+              f"{max(r.dihedral_in_excitation_from_trim_deg for r in excited):.3f} from trim "
+              f"({len(excited)} runs excited)" if excited
               else f"scale {scale:g}: no excitation ran")
     return 0
 

@@ -11,7 +11,14 @@ import numpy as np
 import pytest
 
 from autopilot.baseline import FACTORY_Q_DIAG, factory_gain, load_design_model, with_model
-from autopilot.core import GAIN_FACTORY, GAIN_K0, GAIN_LEARNED, AutopilotCore, ControlSettings
+from autopilot.core import (
+    EXCURSION_LOWPASS_S,
+    GAIN_FACTORY,
+    GAIN_K0,
+    GAIN_LEARNED,
+    AutopilotCore,
+    ControlSettings,
+)
 from autopilot.learning.augmented import augment, is_stabilizing, relative_cost_gap
 from autopilot.parameters import ParameterStore
 from autopilot.service import load_learned_gain
@@ -129,6 +136,25 @@ def test_noisy_samples_do_not_stop_an_excitation():
     assert worst < 0.1
     assert core.episode.reason is not None
     assert "excitation stopped" not in (core.episode.reason or "")
+
+
+def test_the_excursion_stop_keeps_a_margin_for_the_readings_noise():
+    # The stop judges low-passed readings; their noise (typical's dihedral encoder, 2 mrad)
+    # could let the aircraft pass the limit, so the limit is lowered by 3 sigma of the
+    # difference of two low-passed readings: 3 * 2 mrad * sqrt(2 a / (2 - a)), a = h / tau
+    # (0.069 deg); noise-free, none. The noise is estimated in the hold, from the readings.
+    h = 0.01
+    a = h / EXCURSION_LOWPASS_S
+    expected = 3.0 * 2e-3 * math.sqrt(2 * a / (2 - a))
+    for sensors, want in (("typical", expected), ("ideal", 0.0)):
+        core = AutopilotCore(_settings())
+        plant = PlantCore(PlantConfig(sensor_set=sensors, sensor_scale=1.0, seed=4))
+        _fly(core, plant, 20.0)
+        got = core._excursion_margin(1, h)
+        assert got == pytest.approx(want, rel=0.1, abs=1e-6), (sensors, got, want)
+        if sensors == "typical":  # the airspeed's: 0.1 m/s pitot
+            assert core._excursion_margin(0, h) * 0.3048 == pytest.approx(
+                3.0 * 0.1 * math.sqrt(2 * a / (2 - a)), rel=0.15)
 
 
 def test_the_window_must_be_full_and_a_non_finite_sample_restarts_it():
