@@ -76,8 +76,8 @@ def one_run(tmp: Path, scale: float, seed: int, algorithm: int = 1,
     x_trim = trim_at(math.radians(eta_deg)).x
     dv = max((abs(r.airspeed_m_s - x_trim[0] * FT_TO_M) for r in rows), default=0.0)
     deta = max((abs(r.eta_rad - x_trim[5]) for r in rows), default=0.0)
-    # while the excitation ran (the status says so at 2 Hz), from where it started
-    exc = [r for r in rows if span and span[0] <= r.time_ns * 1e-9 <= span[1] + 0.5]
+    # while the excitation ran (a superset: the statuses around it), from where it started
+    exc = [r for r in rows if span and span[0] <= r.time_ns * 1e-9 <= span[1]]
     in_exc = (max(abs(r.eta_rad - exc[0].eta_rad) for r in exc) if exc else math.nan)
     in_exc_trim = (max(abs(r.eta_rad - x_trim[5]) for r in exc) if exc else math.nan)
     return LadderRun(scale, seed, outcome, judge.gap(K, eta_deg), float(dv),

@@ -136,10 +136,17 @@ class Observer:
             self.phases.append((m.time_ns * 1e-9, LearningPhase(m.learning_phase)))
 
     def excitation_span(self, t0: float, t1: float) -> tuple[float, float] | None:
-        """First and last sim time within [t0, t1] the autopilot said it was exciting."""
+        """Sim times within [t0, t1] that hold the excitation: from the last status before
+        the first that said EXCITATION to the first after the last that did (a superset:
+        the status comes at 2 Hz of wall time, which in lockstep is seconds of sim time)."""
         with self._lock:
-            ts = [t for t, p in self.phases if p is LearningPhase.EXCITATION and t0 <= t <= t1]
-        return (ts[0], ts[-1]) if ts else None
+            seen = [(t, p) for t, p in self.phases if t0 <= t <= t1]
+        idx = [i for i, (_t, p) in enumerate(seen) if p is LearningPhase.EXCITATION]
+        if not idx:
+            return None
+        start = seen[idx[0] - 1][0] if idx[0] > 0 else t0
+        end = seen[idx[-1] + 1][0] if idx[-1] + 1 < len(seen) else t1
+        return start, end
 
     def sim_time(self) -> float:
         with self._lock:
