@@ -23,9 +23,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from autopilot import hold_estimator as he
-from autopilot.baseline import load_design_model, with_model
-from autopilot.parameters import ParameterStore
-from autopilot.settings import control_settings
+from autopilot.baseline import factory_gain, load_design_model
 from bench import noise_ladder, offline
 from plant_sim.boundary import STATE_TO_SI
 from plant_sim.sensors import CHANNEL_NAMES, TYPICAL
@@ -34,7 +32,7 @@ H_S = 0.01
 CHANNELS = ("airspeed", "alpha", "altitude", "theta", "q", "eta", "eta_dot", "d_airspeed",
             "d_altitude")
 """The channels ``typical`` measures (the 7 states, V', h'), in the filter's order."""
-MISSING = (1 << 1) | (1 << 4) | (1 << 6)
+MISSING = sum(1 << i for i in TYPICAL.missing_derivatives())
 """``typical``'s derivatives not measured (alpha', q', eta_dot'), as ``Sensors`` flags them."""
 
 
@@ -102,7 +100,7 @@ def linear_wander(std: np.ndarray, filtered: bool, seconds: float, seed: int) ->
     law of ``autopilot.core`` on the filter's z, or on the measured derivatives (alpha',
     q', eta_dot' exact here)."""
     model = load_design_model()
-    K = with_model(control_settings(ParameterStore().values()), model).factory_K
+    K = factory_gain(model)
     rng = np.random.default_rng(seed + 1_000_003)  # the unfiltered law's own pitot reading
 
     def law(st: LinearStep) -> np.ndarray:
@@ -194,7 +192,7 @@ def main(argv=None) -> int:
 
 def _print_transfer() -> None:
     model = load_design_model()
-    K = with_model(control_settings(ParameterStore().values()), model).factory_K
+    K = factory_gain(model)
     poles = sorted(np.linalg.eigvals(closed_loop(model, K)), key=lambda p: abs(p.real))
     print("closed-loop poles (rad/s): " + ", ".join(f"{p.real:.4f}{p.imag:+.4f}j"
                                                    for p in poles if p.imag >= 0))

@@ -38,11 +38,10 @@ class LadderRun:
     airspeed_excursion_m_s: float
     dihedral_excursion_deg: float
     dihedral_in_excitation_deg: float = float("nan")
-    """While the excitation ran, from where it started (the services ladder)."""
-    dihedral_in_excitation_from_trim_deg: float = float("nan")
-    """While the excitation ran, from the plant's trim (the services ladder)."""
     """From where the excitation started, while it ran (the services' ladder; NaN when no
     excitation ran): what the excitation did, without the hold's wander before it."""
+    dihedral_in_excitation_from_trim_deg: float = float("nan")
+    """While the excitation ran, from the plant's trim (the services' ladder; NaN as above)."""
 
 
 def steady_vehicle(scale: float, seed: int, algorithm: int = 1, overrides: dict | None = None,

@@ -9,9 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.baseline import load_design_model, with_model
-from autopilot.parameters import ParameterStore
-from autopilot.settings import control_settings
+from autopilot.baseline import factory_gain, load_design_model
 from bench import noise_ladder, offline
 
 SECONDS = 150.0
@@ -88,7 +86,7 @@ def test_the_wander_sits_at_the_closed_loops_slow_pair():
     from bench import hold_wander
 
     model = load_design_model()
-    K = with_model(control_settings(ParameterStore().values()), model).factory_K
+    K = factory_gain(model)
     Acl = hold_wander.closed_loop(model, K)
     poles = np.linalg.eigvals(Acl)
     slow = min(poles, key=lambda p: abs(p))
