@@ -149,9 +149,11 @@ def _timing_section() -> list[str]:
         "  publishes `Sensors` every sensor period and applies the latest valid command it holds.",
         "- Sensors and commands use drop + express publication (`Delivery.REALTIME`): a late",
         "  sample is worth less than a fresh one.",
-        f"- Actuator watchdog: no valid command for {ACTUATOR_WATCHDOG_S:g} s (wall time) -> "
-        "the plant holds the trim",
-        "  actuators and reports `watchdog = HOLDING_TRIM` until commands come back.",
+        f"- Actuator watchdog: no valid command for {ACTUATOR_WATCHDOG_S:g} s (wall time) "
+        "after the first one -> the",
+        "  plant holds the trim actuators and reports `watchdog = HOLDING_TRIM` until commands",
+        "  come back. Before the first command (and after a reset) it holds them as",
+        "  `NO_COMMAND_YET`.",
         "",
         "### Both modes",
         "",

@@ -8,7 +8,8 @@ late and skipped), apply it, advance one sensor period. A wait longer than
 
 Real time: advance one sensor period every ``sensor_period_s / speed`` of
 wall time, applying the latest command; with no valid command for
-``watchdog_s`` the trim actuators are held (``HOLDING_TRIM``).
+``watchdog_s`` after the first one the trim actuators are held (``HOLDING_TRIM``;
+before the first, ``NO_COMMAND_YET`` holds them).
 
 Both: ``SimControl`` requests (reset to a trim, pause, resume, speed) are
 served between steps, ``PlantStatus`` is published about every 0.5 s and on
@@ -325,8 +326,13 @@ class PlantService:
             for cmd in self._commands.drain():
                 if core.apply_command(cmd):
                     last_cmd_wall = now
+            if core.paused:
+                last_cmd_wall = now  # no sensors go out, so no answer is owed
+            # Armed by the first command: before it (and after a reset) the trim actuators
+            # are held already, and a plant that starts before its autopilot answers has
+            # lost nothing (it used to log a trip 0.2 s after starting, racing the autopilot).
             if now - last_cmd_wall > self.config.watchdog_s and (
-                    core.watchdog is not WatchdogState.HOLDING_TRIM):
+                    core.watchdog is WatchdogState.COMMANDED):
                 core.hold_trim()
                 core.command_timeouts += 1
                 log.warning("no actuator command for %.2f s: holding trim", now - last_cmd_wall)

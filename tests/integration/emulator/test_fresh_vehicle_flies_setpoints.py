@@ -88,7 +88,8 @@ def test_a_fresh_emulator_follows_speed_changes_from_three_clients_before_any_le
         assert r["set_speed_ok"], r
         assert abs(r["airspeed_after_m_s"] - 22.0) <= BAND_M_S, r
         assert _param(tcp, "IRL_K_VALID") == 0
-        assert "departed" not in sitl.log() and "holding trim" not in sitl.log()
+        log = sitl.log()
+        assert "departed" not in log and "holding trim" not in log, log[-4000:]
     finally:
         if tcp is not None:
             tcp.close()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 
 import pytest
 
@@ -188,3 +189,51 @@ def test_polled_messages_come_decoded_oldest_first_with_bad_payloads_counted():
     polled.close()
     publish_message(bus, K, command(8))
     assert polled.drain() == []
+
+
+def test_the_real_time_watchdog_arms_with_the_first_command():
+    """A real-time plant that starts before its autopilot answers holds trim as
+    NO_COMMAND_YET and trips nothing (it logged a trip 0.2 s after starting, and a fresh
+    emulator's log showed "holding trim" whenever its plant won the race); once commanded,
+    0.2 s without a command trips the watchdog, once."""
+    from hfa_bus import SimAction, SimControl, SyncMode, WatchdogState
+    from plant_sim.core import PlantConfig
+    from plant_sim.service import PlantService
+
+    net = MemoryNetwork()
+    now = [0.0]
+    plant = PlantService(net.bus(), PlantConfig(sync=SyncMode.REALTIME),
+                         clock=lambda: now[0], sleep=lambda s: now.__setitem__(0, now[0] + s))
+    plant.run(max_steps=50)  # 0.5 s of wall time with nobody answering
+    assert plant.core.watchdog is WatchdogState.NO_COMMAND_YET
+    assert plant.core.command_timeouts == 0
+    publish_message(net.bus(), K, command(plant.core.step))
+    plant.run(max_steps=1)
+    assert plant.core.watchdog is WatchdogState.COMMANDED
+    plant.run(max_steps=19)  # 0.19 s of silence: within the watchdog
+    assert plant.core.watchdog is WatchdogState.COMMANDED
+    plant.run(max_steps=30)
+    assert plant.core.watchdog is WatchdogState.HOLDING_TRIM
+    assert plant.core.command_timeouts == 1
+
+    def control(action: SimAction) -> None:
+        publish_message(net.bus(), K, SimControl(step=0, time_ns=0, action=action, reserved=0,
+                                                 eta_rad=math.nan, speed_factor=math.nan))
+
+    resume_at = [now[0] + 0.5]
+
+    def sleep(s: float) -> None:  # a GCS resumes the plant after 0.5 s of pause
+        now[0] += s
+        if now[0] >= resume_at[0]:
+            resume_at[0] = math.inf
+            control(SimAction.RESUME)
+
+    plant.sleep = sleep
+    publish_message(net.bus(), K, command(plant.core.step))
+    control(SimAction.PAUSE)
+    paused_at = now[0]
+    plant.run(max_steps=10)  # 0.5 s paused (no sensors go out, so no answer is owed), then 10
+    assert now[0] - paused_at >= 0.5 and not plant.core.paused
+    assert plant.core.watchdog is WatchdogState.COMMANDED
+    assert plant.core.command_timeouts == 1
+    plant.close()
