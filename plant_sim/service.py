@@ -9,7 +9,8 @@ late and skipped), apply it, advance one sensor period. A wait longer than
 Real time: advance one sensor period every ``sensor_period_s / speed`` of
 wall time, applying the latest command; with no valid command for
 ``watchdog_s`` after the first one the trim actuators are held (``HOLDING_TRIM``;
-before the first, ``NO_COMMAND_YET`` holds them).
+before the first, ``NO_COMMAND_YET`` holds them; the time is counted as
+``plant_sim.watchdog`` says).
 
 Both: ``SimControl`` requests (reset to a trim, pause, resume, speed) are
 served between steps, ``PlantStatus`` is published about every 0.5 s and on
@@ -42,6 +43,7 @@ from hfa_bus import (
 from plant_sim.boundary import command_floats_to_imperial
 from plant_sim.core import PlantConfig, PlantCore
 from plant_sim.sensors import SensorSetName, sensor_set
+from plant_sim.watchdog import CommandSilence
 
 log = logging.getLogger("plant_sim.service")
 STATUS_PERIOD_S = 0.5
@@ -318,24 +320,24 @@ class PlantService:
     def _run_realtime(self, max_steps: int | None) -> None:
         core = self.core
         steps = 0
-        last_cmd_wall = self.clock()
+        silence = CommandSilence()
         next_wall = self.clock()
         while not self._stop.is_set() and (max_steps is None or steps < max_steps):
             self._serve_controls()
             now = self.clock()
+            if silence.look(now, self.config.sensor_period_s / core.speed_factor,
+                            publishing=not core.paused):
+                log.warning("plant loop paused %.2f s (machine busy or suspended): not "
+                            "counted against the autopilot", silence.last_own_pause_s)
             for cmd in self._commands.drain():
                 if core.apply_command(cmd):
-                    last_cmd_wall = now
-            if core.paused:
-                last_cmd_wall = now  # no sensors go out, so no answer is owed
-            # Armed by the first command: before it (and after a reset) the trim actuators
-            # are held already, and a plant that starts before its autopilot answers has
-            # lost nothing (it used to log a trip 0.2 s after starting, racing the autopilot).
-            if now - last_cmd_wall > self.config.watchdog_s and (
+                    silence.commanded()
+            # Armed by the first command (plant_sim.watchdog says why).
+            if silence.silent_s > self.config.watchdog_s and (
                     core.watchdog is WatchdogState.COMMANDED):
                 core.hold_trim()
                 core.command_timeouts += 1
-                log.warning("no actuator command for %.2f s: holding trim", now - last_cmd_wall)
+                log.warning("no actuator command for %.2f s: holding trim", silence.silent_s)
             if not core.paused:
                 core.advance()
                 steps += 1

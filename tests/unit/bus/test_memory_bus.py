@@ -191,11 +191,12 @@ def test_polled_messages_come_decoded_oldest_first_with_bad_payloads_counted():
     assert polled.drain() == []
 
 
-def test_the_real_time_watchdog_arms_with_the_first_command():
+def test_the_real_time_watchdog_arms_with_the_first_command(caplog):
     """A real-time plant that starts before its autopilot answers holds trim as
     NO_COMMAND_YET and trips nothing (it logged a trip 0.2 s after starting, and a fresh
     emulator's log showed "holding trim" whenever its plant won the race); once commanded,
-    0.2 s without a command trips the watchdog, once."""
+    0.2 s without a command trips the watchdog, once; a paused plant, and a plant that the
+    machine stopped, are owed nothing for that time."""
     from hfa_bus import SimAction, SimControl, SyncMode, WatchdogState
     from plant_sim.core import PlantConfig
     from plant_sim.service import PlantService
@@ -236,4 +237,19 @@ def test_the_real_time_watchdog_arms_with_the_first_command():
     assert now[0] - paused_at >= 0.5 and not plant.core.paused
     assert plant.core.watchdog is WatchdogState.COMMANDED
     assert plant.core.command_timeouts == 1
+
+    stalled = [False]
+
+    def sleep_once_stalled(s: float) -> None:  # the machine stops the plant for 0.3 s
+        now[0] += s if stalled[0] else s + 0.3
+        stalled[0] = True
+
+    publish_message(net.bus(), K, command(plant.core.step))
+    plant.sleep = sleep_once_stalled
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="plant_sim.service"):
+        plant.run(max_steps=10)  # the plant's own 0.3 s is not the autopilot's silence
+    assert plant.core.watchdog is WatchdogState.COMMANDED
+    assert plant.core.command_timeouts == 1
+    assert "plant loop paused 0.3" in caplog.text and "holding trim" not in caplog.text
     plant.close()
