@@ -10,7 +10,7 @@ Real time: advance one sensor period every ``sensor_period_s / speed`` of
 wall time, applying the latest command; with no valid command for
 ``watchdog_s`` after the first one the trim actuators are held (``HOLDING_TRIM``;
 before the first, ``NO_COMMAND_YET`` holds them; the time is counted as
-``plant_sim.watchdog`` says).
+``hfa_bus.watchdog`` says).
 
 Both: ``SimControl`` requests (reset to a trim, pause, resume, speed) are
 served between steps, ``PlantStatus`` is published about every 0.5 s and on
@@ -40,10 +40,10 @@ from hfa_bus import (
     WatchdogState,
     publish_message,
 )
+from hfa_bus.watchdog import CommandSilence
 from plant_sim.boundary import command_floats_to_imperial
 from plant_sim.core import PlantConfig, PlantCore
 from plant_sim.sensors import SensorSetName, sensor_set
-from plant_sim.watchdog import CommandSilence
 
 log = logging.getLogger("plant_sim.service")
 STATUS_PERIOD_S = 0.5
@@ -332,7 +332,7 @@ class PlantService:
             for cmd in self._commands.drain():
                 if core.apply_command(cmd):
                     silence.commanded()
-            # Armed by the first command (plant_sim.watchdog says why).
+            # Armed by the first command (hfa_bus.watchdog says why).
             if silence.silent_s > self.config.watchdog_s and (
                     core.watchdog is WatchdogState.COMMANDED):
                 core.hold_trim()

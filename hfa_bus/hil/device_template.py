@@ -14,7 +14,9 @@ autopilot cannot tell it from ``python -m plant_sim run --sync realtime``:
 - ``ActuatorCommand``: the latest finite command is written to the device;
   a non-finite one is rejected (previous command held, counted in
   ``commands_dropped``); with no valid command for ``ACTUATOR_WATCHDOG_S`` (0.2 s)
-  the device is told to hold its safe (trim) actuators: ``HOLDING_TRIM``.
+  after the first one the device is told to hold its safe (trim) actuators:
+  ``HOLDING_TRIM`` (the time counted as :mod:`hfa_bus.watchdog` says: not a stretch in
+  which the machine stopped the bridge itself).
 
 The control law of the bridge (:class:`BridgeCore`) is pure and is unit-tested;
 :class:`DeviceBridge` only adds the clock and the bus. :class:`LagDevice` is a
@@ -29,6 +31,7 @@ Check your own bridge the same way before flying the autopilot on it.
 
 from __future__ import annotations
 
+import logging
 import math
 import threading
 import time
@@ -53,7 +56,9 @@ from hfa_bus.messages import (
     WatchdogState,
 )
 from hfa_bus.transport import Bus, Delivery
+from hfa_bus.watchdog import CommandSilence
 
+log = logging.getLogger("hfa_bus.hil.device")
 STATUS_PERIOD_S = 0.5
 _OUTPUT_ONLY_SIGNALS = frozenset(("airspeed_m_s", "d_airspeed_m_s2") + ACTUATOR_FIELDS
                                  + ACTUATOR_RATE_FIELDS)
@@ -110,7 +115,7 @@ class BridgeCore:
         self.config = config
         self.step = 0
         self.watchdog = WatchdogState.NO_COMMAND_YET
-        self.last_command_wall_s = -math.inf
+        self.silence = CommandSilence()
         self.applied = self.dropped = self.late = self.timeouts = 0
 
     def sensors(self, reading: dict[str, float]) -> Sensors:
@@ -125,7 +130,7 @@ class BridgeCore:
                        measurement_mode=self.config.measurement,
                        valid_mask=FULL_STATE_VALID if full else OUTPUT_ONLY_VALID, **values)
 
-    def accept(self, cmd: ActuatorCommand, wall_s: float) -> bool:
+    def accept(self, cmd: ActuatorCommand) -> bool:
         """Whether ``cmd`` may be written to the device (finite, not for a future step)."""
         if not all(math.isfinite(getattr(cmd, n)) for n in ACTUATOR_FIELDS):
             self.dropped += 1
@@ -134,15 +139,20 @@ class BridgeCore:
             self.dropped += 1  # answers a step we never published: a confused sender
             return False
         self.applied += 1
-        self.last_command_wall_s = wall_s
+        self.silence.commanded()
         self.watchdog = WatchdogState.COMMANDED
         return True
 
-    def watchdog_tripped(self, wall_s: float) -> bool:
+    def look(self, wall_s: float) -> bool:
+        """The watchdog clock's look, first thing every period (``CommandSilence``): True
+        when the time since the last look was the bridge's own pause (not counted)."""
+        return self.silence.look(wall_s, 1.0 / self.config.sensor_hz)
+
+    def watchdog_tripped(self) -> bool:
         """True once when commands have been missing for ``watchdog_s`` (then hold safe)."""
         if self.watchdog is not WatchdogState.COMMANDED:
             return False
-        if wall_s - self.last_command_wall_s > self.config.watchdog_s:
+        if self.silence.silent_s > self.config.watchdog_s:
             self.watchdog = WatchdogState.HOLDING_TRIM
             self.timeouts += 1
             return True
@@ -189,13 +199,16 @@ class DeviceBridge:
         steps = 0
         while not self._stop.is_set() and (max_steps is None or steps < max_steps):
             now = self.clock()
+            if self.core.look(now):
+                log.warning("bridge loop paused %.2f s (machine busy or suspended): not "
+                            "counted against the autopilot", self.core.silence.last_own_pause_s)
             latest = None
             for cmd in self._commands.drain():
-                if self.core.accept(cmd, now):
+                if self.core.accept(cmd):
                     latest = cmd
             if latest is not None:
                 self.device.write(latest)
-            if self.core.watchdog_tripped(now):
+            if self.core.watchdog_tripped():
                 self.device.hold_safe()
             publish_message(self.bus, self.keys, self.core.sensors(self.device.read()),
                             delivery=Delivery.REALTIME)

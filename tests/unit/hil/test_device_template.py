@@ -31,12 +31,20 @@ def command(step: int, thrust: float = 40.0) -> ActuatorCommand:
 
 def test_core_rejects_non_finite_and_future_commands_and_trips_the_watchdog_once():
     core = BridgeCore(BridgeConfig(vehicle="bench1"))
-    assert not core.accept(command(0, math.nan), 0.0)
-    assert not core.accept(command(5), 0.0)
-    assert core.accept(command(0), 1.0) and core.watchdog is WatchdogState.COMMANDED
-    assert not core.watchdog_tripped(1.1)
-    assert core.watchdog_tripped(1.3) and core.watchdog is WatchdogState.HOLDING_TRIM
-    assert not core.watchdog_tripped(2.0)
+    assert not core.accept(command(0, math.nan))
+    assert not core.accept(command(5))
+    assert not core.look(1.0) and not core.watchdog_tripped()  # armed by the first command
+    assert core.accept(command(0)) and core.watchdog is WatchdogState.COMMANDED
+    period_s = 1.0 / core.config.sensor_hz
+    for k in range(1, 16):  # 0.15 s unanswered, a look every period
+        assert not core.look(1.0 + k * period_s) and not core.watchdog_tripped()
+    assert core.look(1.5) and not core.watchdog_tripped()  # the bridge's own 0.35 s pause
+    looks = 0  # 0.16 s counted: four or five more periods to the 0.2 s watchdog
+    while not core.watchdog_tripped() and looks < 10:
+        looks += 1
+        assert not core.look(1.5 + looks * period_s)
+    assert looks in (4, 5) and core.watchdog is WatchdogState.HOLDING_TRIM
+    assert not core.look(1.6) and not core.watchdog_tripped()  # once
     st = core.status(decoder_drops=3)
     assert (st.commands_applied, st.commands_dropped, st.command_timeouts) == (1, 5, 1)
 

@@ -10,10 +10,11 @@ while the plant itself runs and publishes:
   machine, not a silent autopilot);
 - a paused plant publishes nothing and is owed nothing.
 
-The service arms the watchdog with the first command (``WatchdogState.COMMANDED``): before
-it, and after a reset, the trim actuators are held already (``NO_COMMAND_YET``), so a plant
-that starts before its autopilot answers has lost nothing. Pure: the service passes in its
-clock's readings.
+The plant service and the device bridge (``hfa_bus.hil.device_template``) look once a
+period and arm the watchdog with the first command (``WatchdogState.COMMANDED``): before it,
+and after a reset, the trim actuators are held already (``NO_COMMAND_YET``), so a plant that
+starts before its autopilot answers has lost nothing. Pure: the caller passes in its clock's
+readings.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from plant_sim.watchdog import OWN_PAUSE_S, CommandSilence
+from hfa_bus.watchdog import OWN_PAUSE_S, CommandSilence
 
 PERIOD_S = 0.01
 
