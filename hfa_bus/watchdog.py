@@ -52,3 +52,8 @@ class CommandSilence:
         if publishing:
             self.silent_s += dt
         return paused_itself
+
+    def own_pause_note(self, who: str) -> str:
+        """What the log says of the last pause of ``who`` ("plant", "bridge")."""
+        return (f"{who} loop paused {self.last_own_pause_s:.2f} s (machine busy or suspended):"
+                " not counted against the autopilot")

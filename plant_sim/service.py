@@ -76,6 +76,8 @@ class PlantService:
         self.clock = clock
         self.sleep = sleep
         self._stop = threading.Event()
+        self._silence = CommandSilence()
+        """The real-time watchdog's clock."""
         self._delivery = (Delivery.LOCKSTEP if config.sync is SyncMode.LOCKSTEP
                           else Delivery.REALTIME)
         self._command_drops = DropCounter(self.keys.actuator_cmd)
@@ -320,15 +322,14 @@ class PlantService:
     def _run_realtime(self, max_steps: int | None) -> None:
         core = self.core
         steps = 0
-        silence = CommandSilence()
+        silence = self._silence
         next_wall = self.clock()
         while not self._stop.is_set() and (max_steps is None or steps < max_steps):
             self._serve_controls()
             now = self.clock()
             if silence.look(now, self.config.sensor_period_s / core.speed_factor,
                             publishing=not core.paused):
-                log.warning("plant loop paused %.2f s (machine busy or suspended): not "
-                            "counted against the autopilot", silence.last_own_pause_s)
+                log.warning(silence.own_pause_note("plant"))
             for cmd in self._commands.drain():
                 if core.apply_command(cmd):
                     silence.commanded()

@@ -200,8 +200,7 @@ class DeviceBridge:
         while not self._stop.is_set() and (max_steps is None or steps < max_steps):
             now = self.clock()
             if self.core.look(now):
-                log.warning("bridge loop paused %.2f s (machine busy or suspended): not "
-                            "counted against the autopilot", self.core.silence.last_own_pause_s)
+                log.warning(self.core.silence.own_pause_note("bridge"))
             latest = None
             for cmd in self._commands.drain():
                 if self.core.accept(cmd):
