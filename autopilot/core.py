@@ -56,6 +56,7 @@ from autopilot.modes import ModeMachine
 from autopilot.outcome import Outcome
 from autopilot.steadiness import SteadinessMonitor, SteadySignal
 from hfa_bus import AutopilotMode, LearningPhase
+from hfa_bus.units import FT_TO_M, M_TO_FT
 
 N_STATES = len(LEARNER_STATE_IDX)
 """Plant states the learner sees: x_c = [V, alpha, h, theta, q, eta, eta_dot]."""
@@ -100,12 +101,12 @@ class ControlSettings:
     window_s: float = 10.0
     interval_s: float = 0.04
     observer_pole: float = -5.0
-    airspeed_min_ft_s: float = 15.0 / 0.3048
-    airspeed_max_ft_s: float = 30.0 / 0.3048
+    airspeed_min_ft_s: float = 15.0 * M_TO_FT
+    airspeed_max_ft_s: float = 30.0 * M_TO_FT
     max_disagreement: float = 0.05
     """Confidence check (``learning/confidence.py``): a gain whose data's halves disagree
     by more than this (relative) is not applied; 0 skips the check."""
-    excursion_airspeed_ft_s: float = 0.5 / 0.3048
+    excursion_airspeed_ft_s: float = 0.5 * M_TO_FT
     excursion_eta_rad: float = math.radians(0.5)
     """An excitation that takes V or the dihedral this far from where it started is
     stopped and the run rejected (the learning assumes a small motion about one point)."""
@@ -673,7 +674,7 @@ class AutopilotCore:
             ep.add_step(m.step, Z_step, V_step, h_sub)
         exploring = ep is not None and ep.phase is LearningPhase.EXCITATION
         smooth = self._smooth_excursion_signals(m, h, exploring)
-        if exploring and self._excursion(m, smooth):
+        if exploring and self._excursion(m, smooth, h):
             exploring = False
         v = -self.gain_in_use() @ z_law
         if exploring:
@@ -727,7 +728,7 @@ class AutopilotCore:
         a = min(1.0, h / EXCURSION_LOWPASS_S)
         return EXCURSION_NOISE_SIGMAS * math.sqrt(self._exc_noise_var[k] * 2.0 * a / (2.0 - a))
 
-    def _excursion(self, m: Measurement, smooth: tuple[float, float]) -> bool:
+    def _excursion(self, m: Measurement, smooth: tuple[float, float], h: float) -> bool:
         """Stop an excitation that moved V or the dihedral too far (and say so)."""
         if self._exc_origin is None:
             self._exc_origin = smooth
@@ -735,13 +736,12 @@ class AutopilotCore:
         v0, eta0 = self._exc_origin
         dv = abs(smooth[0] - v0)
         deta = abs(smooth[1] - eta0) if m.full_state else 0.0
-        h = self._h()
         # judged with the noise's margin, so that the aircraft stays within the limits
         v_limit = max(0.0, self.s.excursion_airspeed_ft_s - self._excursion_margin(0, h))
         eta_limit = max(0.0, self.s.excursion_eta_rad - self._excursion_margin(1, h))
         if dv <= v_limit and not deta > eta_limit:
             return False
-        what = (f"airspeed moved {dv * 0.3048:.2f} m/s (limit {v_limit * 0.3048:.2f} on "
+        what = (f"airspeed moved {dv * FT_TO_M:.2f} m/s (limit {v_limit * FT_TO_M:.2f} on "
                 "these sensors)" if dv > v_limit else
                 f"dihedral moved {math.degrees(deta):.2f} deg (limit "
                 f"{math.degrees(eta_limit):.2f} on these sensors)")

@@ -48,6 +48,7 @@ from hfa_bus import (
     publish_message,
     subscribe_messages,
 )
+from hfa_bus.units import FT_TO_M
 
 log = logging.getLogger("autopilot.service")
 GAIN_RECORD = "learned_gain"
@@ -533,5 +534,5 @@ class AutopilotService:
             core = self.core
             phase = core.episode.phase if core.episode is not None else 0
             msg = AutopilotStatus(self.last_step, self.last_time_ns, core.modes.mode, phase,
-                                  core.setpoint_ft_s * 0.3048, core.gain_updates)
+                                  core.setpoint_ft_s * FT_TO_M, core.gain_updates)
         publish_message(self.bus, self.keys, msg)
