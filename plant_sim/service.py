@@ -42,7 +42,7 @@ from hfa_bus import (
 )
 from hfa_bus.watchdog import CommandSilence
 from plant_sim.boundary import command_floats_to_imperial
-from plant_sim.core import PlantConfig, PlantCore
+from plant_sim.core import PlantConfig, PlantCore, warm_up_compiled
 from plant_sim.sensors import SensorSetName, sensor_set
 
 log = logging.getLogger("plant_sim.service")
@@ -77,6 +77,7 @@ class PlantService:
         self.sleep = sleep
         self._stop = threading.Event()
         self._silence = CommandSilence()
+        self._warm = False
         """The real-time watchdog's clock."""
         self._delivery = (Delivery.LOCKSTEP if config.sync is SyncMode.LOCKSTEP
                           else Delivery.REALTIME)
@@ -214,6 +215,9 @@ class PlantService:
     # -- loops ------------------------------------------------------------------------
     def run(self, max_steps: int | None = None) -> None:
         """Serve until ``stop()`` (or ``max_steps`` sensor periods, for tests)."""
+        if not self._warm:  # compiling numba code in the loop stalled it for seconds
+            warm_up_compiled(self.config)
+            self._warm = True
         log.info("plant %s running (%s, %s, %s)", self.config.vehicle, self.config.sync.name,
                  self.config.model.name, self.config.measurement.name)
         try:
