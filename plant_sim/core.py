@@ -380,7 +380,6 @@ class PlantCore:
                            self.commands_late, self.command_timeouts)
 
 
-
 def warm_up_compiled(config: PlantConfig) -> None:
     """Run every compiled (numba) path of a plant step once, on a throwaway core, so that
     the first real-time periods do not pay for compiling them: sensors, a command, a step

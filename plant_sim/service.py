@@ -331,8 +331,8 @@ class PlantService:
         while not self._stop.is_set() and (max_steps is None or steps < max_steps):
             self._serve_controls()
             now = self.clock()
-            if silence.look(now, self.config.sensor_period_s / core.speed_factor,
-                            publishing=not core.paused):
+            period_s = self.config.sensor_period_s / core.speed_factor
+            if silence.look(now, period_s, publishing=not core.paused):
                 log.warning(silence.own_pause_note("plant"))
             for cmd in self._commands.drain():
                 if core.apply_command(cmd):
@@ -349,7 +349,7 @@ class PlantService:
                 self._publish_step()
                 self._publish_truth()
             self._publish_status()
-            next_wall += self.config.sensor_period_s / core.speed_factor
+            next_wall += period_s
             delay = next_wall - self.clock()
             if delay > 0:
                 self.sleep(delay)
