@@ -50,7 +50,7 @@ soak: $(STAMP)
 	$(PY) -m bench.soak
 
 report: $(STAMP)
-	$(PY) -m bench.report
+	$(PY) -m report
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -25,8 +25,8 @@ import numpy as np
 
 from autopilot.fleet import vehicles
 from bench.common import BenchRow
-from bench.system import Process, free_tcp_port, learn_over_mavlink, wait_for
 from hfa_bus import Keys, ZenohBus, ZenohConfig
+from hfa_harness.system import Process, free_tcp_port, learn_over_mavlink, wait_for
 
 FIRST_INSTANCE = 120
 CLK_TCK = os.sysconf("SC_CLK_TCK")

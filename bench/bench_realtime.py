@@ -25,8 +25,8 @@ import numpy as np
 from pymavlink import mavutil
 
 from bench.common import BenchRow
-from bench.system import Services, learn_over_mavlink, wait_for
 from hfa_bus import Keys, ZenohBus, ZenohConfig
+from hfa_harness.system import Services, learn_over_mavlink, wait_for
 
 INSTANCE = 110  # MAVLink instance (ports apart from the tests' and the report's)
 IDLE_S = 30.0

@@ -38,11 +38,11 @@ from pathlib import Path
 
 from pymavlink import mavutil
 
-from bench.campaigns import learn
-from bench.system import Gcs, Services, wait_for
 from hfa_bus import Keys, PlantStatus, ZenohBus, ZenohConfig
 from hfa_bus.channel import subscribe_messages
 from hfa_bus.codec import decode_header
+from hfa_harness.campaigns import learn
+from hfa_harness.system import Gcs, Services, wait_for
 
 INSTANCE = 112  # MAVLink instance (ports apart from the tests', the report's and the bench's)
 SETPOINTS_M_S = (21.3, 22.0)

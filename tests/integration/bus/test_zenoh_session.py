@@ -94,7 +94,7 @@ def test_has_subscribers_reports_the_publishers_matching_status():
 
 _RX_THREADS = """
 import os, time
-from bench.system import free_tcp_port
+from hfa_harness.system import free_tcp_port
 from hfa_bus import ZenohBus, ZenohConfig
 
 def receive_workers():

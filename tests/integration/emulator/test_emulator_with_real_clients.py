@@ -20,7 +20,7 @@ import pytest
 from pymavlink import mavutil
 
 from autopilot.parameters import PARAMETERS
-from bench.system import REPO, Process, free_tcp_port, wait_for
+from hfa_harness.system import REPO, Process, free_tcp_port, wait_for
 
 from ..mavlink.conftest import run_mavsdk_client
 from ..mavlink.mavproxy_session import MavproxySession

@@ -19,7 +19,7 @@ import pytest
 from pymavlink import mavutil
 
 from autopilot.fleet import vehicles
-from bench.system import Process, free_tcp_port, wait_for
+from hfa_harness.system import Process, free_tcp_port, wait_for
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(400)]
 FIRST_INSTANCE = 244  # 244, 246, 248: no port shared with any other test instance (N+1,

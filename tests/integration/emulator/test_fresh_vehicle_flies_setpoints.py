@@ -14,7 +14,7 @@ import time
 import pytest
 from pymavlink import mavutil
 
-from bench.system import Process, free_tcp_port, wait_for
+from hfa_harness.system import Process, free_tcp_port, wait_for
 
 from ..mavlink.conftest import run_mavsdk_client
 from ..mavlink.mavproxy_session import MavproxySession

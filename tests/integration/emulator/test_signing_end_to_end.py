@@ -20,7 +20,7 @@ import time
 import pytest
 from pymavlink import mavutil
 
-from bench.system import REPO, Process, free_tcp_port, wait_for
+from hfa_harness.system import REPO, Process, free_tcp_port, wait_for
 
 from ..mavlink.conftest import connect_pymavlink, wait_heartbeat_from, wait_msg
 from ..mavlink.mavproxy_session import MavproxySession

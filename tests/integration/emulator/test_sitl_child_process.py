@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from bench.system import Process, free_tcp_port, process_alive, wait_for
+from hfa_harness.system import Process, free_tcp_port, process_alive, wait_for
 
 pytestmark = pytest.mark.integration
 INSTANCE = 130  # no port shared with any other test instance (N+1, N+10, N+-40 rules)

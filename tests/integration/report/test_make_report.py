@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from bench.report import run
+from report.build import run
 
 pytestmark = [pytest.mark.integration, pytest.mark.long, pytest.mark.timeout(900)]
 

@@ -17,7 +17,6 @@ import time
 import pytest
 import zenoh
 
-from bench.system import Observer, Services, free_tcp_port, wait_for
 from hfa_bus import (
     AutopilotMode,
     DropCounter,
@@ -28,6 +27,7 @@ from hfa_bus import (
     subscribe_messages,
 )
 from hfa_bus.messages import all_specs
+from hfa_harness.system import Observer, Services, free_tcp_port, wait_for
 
 from .bus_fuzz import malformed
 

@@ -10,10 +10,10 @@ import time
 import pytest
 from pymavlink import mavutil
 
-from bench.campaigns import learn
-from bench.system import Gcs, Observer, Services, wait_for
 from hfa_bus import AutopilotMode, Keys, WatchdogState, ZenohBus, ZenohConfig
 from hfa_bus.units import FT_TO_M
+from hfa_harness.campaigns import learn
+from hfa_harness.system import Gcs, Observer, Services, wait_for
 
 pytestmark = pytest.mark.integration
 

@@ -22,10 +22,10 @@ from autopilot.baseline import cost_gap, load_design_model, m_bar
 from autopilot.learning.augmented import augment, lqr_pi, relative_cost_gap
 from autopilot.parameters import ParameterStore, gain_name
 from autopilot.settings import control_settings
-from bench.campaigns import learn
-from bench.system import Gcs, Observer, flying_system, wait_for
 from hfa_bus import AutopilotMode
 from hfa_bus.units import FT_TO_M
+from hfa_harness.campaigns import learn
+from hfa_harness.system import Gcs, Observer, flying_system, wait_for
 from plant_sim.linearize import design_model
 
 pytestmark = pytest.mark.integration

@@ -6,7 +6,7 @@ that the factory gain, designed at 5 deg, is not the optimum: cost gap 2.2e-3), 
 ``typical`` sensors at 1/100, learning started over MAVLink with the defaults. Whatever
 the data allow, each run ends with a final answer: applied within the issue's bar for
 this noise (1e-3), or rejected with a reason (a STATUSTEXT) and the gain in use unchanged.
-The offline ladder (``bench.noise_ladder``) measures the same code without the bus.
+The offline ladder (``studies.noise_ladder``) measures the same code without the bus.
 """
 
 from __future__ import annotations
@@ -20,11 +20,11 @@ import pytest
 from pymavlink import mavutil
 
 from autopilot.baseline import factory_gain, load_design_model
-from bench.campaigns import Judge, learn, read_gain
-from bench.noise_ladder_services import main as services_main
-from bench.noise_ladder_services import one_run as services_one_run
-from bench.system import flying_system
+from hfa_harness.campaigns import Judge, learn, read_gain
+from hfa_harness.system import flying_system
 from plant_sim.trim import trim_at
+from studies.noise_ladder_services import main as services_main
+from studies.noise_ladder_services import one_run as services_one_run
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(900)]
 INSTANCE = 252  # no port shared with any other test instance (autopilot/mavlink/links.py)
@@ -95,7 +95,7 @@ def test_the_hold_filter_set_over_mavlink_takes_over_with_the_sensors_noise(tmp_
     # seconds of hold. What it does to the wander is a statistic of a slow random process
     # (one run through the services moved 0.23-0.44 deg rms, as the seeds do offline:
     # 0.15-0.41), measured seeded offline (tests/unit/autopilot/test_hold_filter_flight.py,
-    # bench.hold_wander); here: the data path, the units, and a hold that stays a hold.
+    # studies.hold_wander); here: the data path, the units, and a hold that stays a hold.
     with flying_system(tmp_path, tmp_path / "state", INSTANCE_HOLD,
                        plant_args=("--sync", "lockstep", "--eta-deg", "5",
                                    "--sensors", "typical", "--seed", "2")) as (svc, obs, gcs):
@@ -127,7 +127,7 @@ def test_the_hold_filter_set_over_mavlink_takes_over_with_the_sensors_noise(tmp_
 
 
 def test_the_services_ladder_measures_a_run_as_the_offline_ladder_does(tmp_path):
-    # bench.noise_ladder_services (the ladder through the services): noise-free the run is
+    # studies.noise_ladder_services (the ladder through the services): noise-free the run is
     # applied at the Riccati gain with no excursion; at 1/100 of typical it ends with a
     # reason and the (optimal, 5 deg) factory gain stays; the excursions come from the
     # plant's ground truth and are small but not zero.

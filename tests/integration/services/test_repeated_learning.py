@@ -25,9 +25,9 @@ import pytest
 from pymavlink import mavutil
 
 from autopilot.baseline import factory_gain, load_design_model
-from bench.campaigns import Judge, continuation, learn, read_gain, repeated_learning, summary
-from bench.system import flying_system
 from hfa_bus.units import FT_TO_M
+from hfa_harness.campaigns import Judge, continuation, learn, read_gain, repeated_learning, summary
+from hfa_harness.system import flying_system
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(2400)]  # hang guards
 INSTANCE_REPEAT = 184  # no port shared with any other test instance (N+1, N+10, N+11,

@@ -16,7 +16,7 @@ from autopilot.learning.confidence import solve_with_confidence
 from autopilot.learning.presets import ALGORITHM1, default_weights
 from autopilot.solver_process import SolverProcess
 from autopilot.state_store import StateStore
-from bench.system import process_alive
+from hfa_harness.system import process_alive
 from tests.unit.learning.episodes import algorithm1_data
 from tests.unit.learning.vfa import system
 

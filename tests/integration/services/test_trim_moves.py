@@ -14,8 +14,8 @@ import time
 
 import pytest
 
-from bench.campaigns import move_trim
-from bench.system import flying_system
+from hfa_harness.campaigns import move_trim
+from hfa_harness.system import flying_system
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(300)]
 INSTANCE = 250  # no port shared with any other test instance (autopilot/mavlink/links.py)

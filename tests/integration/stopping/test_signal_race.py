@@ -16,7 +16,7 @@ import time
 
 import pytest
 
-from bench.system import REPO
+from hfa_harness.system import REPO
 
 from .entry_points import entry_point, write_replay_recording
 

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pytest
 
-from bench.system import REPO, process_alive
+from hfa_harness.system import REPO, process_alive
 
 from .entry_points import entry_point, write_replay_recording
 

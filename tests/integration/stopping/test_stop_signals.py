@@ -13,8 +13,8 @@ import time
 
 import pytest
 
-from bench.system import REPO
 from hfa_bus.stopping import StopSignals
+from hfa_harness.system import REPO
 
 pytestmark = pytest.mark.integration
 

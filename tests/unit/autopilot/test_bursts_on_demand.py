@@ -14,9 +14,9 @@ from autopilot.parameters import ParameterStore
 from autopilot.service import BURST_START_WAIT_S, AutopilotService
 from autopilot.settings import control_settings
 from autopilot.state_store import StateStore
-from bench import offline
 from hfa_bus import AutopilotMode, Keys, MemoryNetwork, SensorBurst, Sensors, SyncMode
 from hfa_bus.channel import MessageQueue
+from hfa_harness import offline
 from plant_sim.core import PlantConfig, PlantCore
 from plant_sim.service import PlantService
 

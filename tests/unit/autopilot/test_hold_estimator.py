@@ -10,8 +10,8 @@ import pytest
 
 from autopilot import hold_estimator as he
 from autopilot.baseline import load_design_model
-from bench import hold_wander as hw
-from bench.hold_wander import H_S, MISSING, typical_std_imperial
+from studies import hold_wander as hw
+from studies.hold_wander import H_S, MISSING, typical_std_imperial
 
 TRIM = np.array([68.0, 0.0489, 40000.0, 0.0489, 0.0, 0.0873, 0.0])
 TYPICAL_STD = typical_std_imperial()

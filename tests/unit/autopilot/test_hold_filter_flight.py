@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from autopilot.baseline import factory_gain, load_design_model
-from bench import noise_ladder, offline
+from hfa_harness import offline
+from studies import noise_ladder
 
 SECONDS = 150.0
 
@@ -56,11 +57,11 @@ def test_a_filter_it_cannot_design_is_said_and_the_hold_goes_on():
 
 
 def test_the_linear_loop_shows_the_same_and_the_bench_refuses_bad_arguments(capsys):
-    """``bench.hold_wander``'s linear closed loop (design model, factory gain), 150 s,
+    """``studies.hold_wander``'s linear closed loop (design model, factory gain), 150 s,
     seeds 0-2: measured 0.69, 0.89, 0.36 deg rms on the measured derivatives, 0.18, 0.20,
     0.21 through the filter (pooled 0.68 and 0.20). One seed is one realization of a slow
     random process (seed 5: 0.235 and 0.238), so the seeds are pooled."""
-    from bench import hold_wander
+    from studies import hold_wander
 
     std = hold_wander.typical_std_imperial()
     np.testing.assert_allclose(std[[0, 2, 7, 8]], [0.328, 1.640, 0.0656, 0.328], rtol=1e-3)
@@ -75,7 +76,7 @@ def test_the_linear_loop_shows_the_same_and_the_bench_refuses_bad_arguments(caps
 
 
 def test_the_wander_sits_at_the_closed_loops_slow_pair():
-    """``bench.hold_wander --transfer``: the factory gain's closed loop on the design model
+    """``studies.hold_wander --transfer``: the factory gain's closed loop on the design model
     has a slow pair (-0.027 +- 0.021j rad/s); near it an error in the law's altitude moves
     the dihedral a thousand times more than at rest (4.6 deg per ft at 0.03 rad/s, 0.004 at
     0: the learning README's figure for a constant offset). The frequency response is
@@ -83,7 +84,7 @@ def test_the_wander_sits_at_the_closed_loops_slow_pair():
     altitude error, and a sine at 0.03 rad/s after its transient."""
     from scipy.linalg import expm
 
-    from bench import hold_wander
+    from studies import hold_wander
 
     model = load_design_model()
     K = factory_gain(model)

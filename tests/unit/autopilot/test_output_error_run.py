@@ -15,9 +15,9 @@ from autopilot.episode import AntitheticEpisode
 from autopilot.parameters import ParameterStore
 from autopilot.service import _data_record
 from autopilot.settings import control_settings
-from bench import offline
-from bench.campaigns import Judge
 from hfa_bus import AutopilotMode, LearningPhase, PlantModel
+from hfa_harness import offline
+from hfa_harness.campaigns import Judge
 from plant_sim.core import PlantConfig, PlantCore
 
 WINDOW_S = 30.0

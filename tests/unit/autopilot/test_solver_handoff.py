@@ -16,8 +16,8 @@ from autopilot.parameters import ParameterStore
 from autopilot.service import AutopilotService
 from autopilot.settings import control_settings
 from autopilot.state_store import StateStore
-from bench import offline
 from hfa_bus import AutopilotMode, MemoryNetwork
+from hfa_harness import offline
 from plant_sim.core import PlantConfig, PlantCore
 
 

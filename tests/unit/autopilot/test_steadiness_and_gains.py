@@ -25,8 +25,8 @@ from autopilot.service import load_learned_gain
 from autopilot.settings import control_settings
 from autopilot.state_store import StateStore
 from autopilot.steadiness import SteadinessMonitor, SteadySignal
-from bench import offline
 from hfa_bus import AutopilotMode
+from hfa_harness import offline
 from plant_sim.core import PlantConfig, PlantCore
 from plant_sim.linearize import design_model
 

@@ -1,4 +1,4 @@
-"""bench/noise_crb.py: the Cramer-Rao bound of a noisy learning window (issue 15), tested
+"""studies/noise_crb.py: the Cramer-Rao bound of a noisy learning window (issue 15), tested
 against closed-form sensitivities and its scaling laws."""
 
 from __future__ import annotations
@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from bench import noise_crb
 from plant_sim.boundary import STATE_TO_SI
 from plant_sim.sensors import TYPICAL
+from studies import noise_crb
 
 
 def test_the_typical_sets_independent_readings_in_model_units():

@@ -1,11 +1,11 @@
-"""The estimators that bench/noise_limits.py compares on noisy data (issue 15) are exact
+"""The estimators that studies/noise_limits.py compares on noisy data (issue 15) are exact
 without noise: so what they give on noisy data is the noise's doing, not theirs."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from bench import noise_limits
+from studies import noise_limits
 
 
 def test_instruments_are_the_loop_itself_and_every_estimator_is_exact_without_noise():

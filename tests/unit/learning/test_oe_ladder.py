@@ -1,12 +1,12 @@
-"""bench/oe_ladder.py: one flight of two mirrored windows, fitted by output error."""
+"""studies/oe_ladder.py: one flight of two mirrored windows, fitted by output error."""
 
 from __future__ import annotations
 
 import pytest
 
-from bench import oe_ladder
-from bench.campaigns import Judge
 from hfa_bus import PlantModel
+from hfa_harness.campaigns import Judge
+from studies import oe_ladder
 
 
 def test_on_the_linear_plant_without_noise_the_fit_is_the_plant():
