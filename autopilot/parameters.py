@@ -303,11 +303,6 @@ class ParameterStore:
         with self._lock:
             self._listeners.append(listener)
 
-    def remove_listener(self, listener: Listener) -> None:
-        with self._lock:
-            if listener in self._listeners:
-                self._listeners.remove(listener)
-
     def set(self, name: str, value: float) -> SetResult:
         """Set from outside (a ground station): read-only parameters are refused."""
         return self._set_many({name: value}, allow_read_only=False)

@@ -48,9 +48,9 @@ from plant_sim.sensors import SensorSetName, sensor_set
 log = logging.getLogger("plant_sim.service")
 STATUS_PERIOD_S = 0.5
 LOCKSTEP_POLL_S = 0.01
+"""Event-driven lockstep: how often the loop thread serves controls, status and timeouts."""
 TRUTH_CHECK_PERIOD_S = 0.1
 """How often the plant asks whether anybody subscribes to ``GroundTruth``."""
-"""Event-driven lockstep: how often the loop thread serves controls, status and timeouts."""
 
 
 class PlantService:
@@ -77,8 +77,9 @@ class PlantService:
         self.sleep = sleep
         self._stop = threading.Event()
         self._silence = CommandSilence()
-        self._warm = False
         """The real-time watchdog's clock."""
+        self._warm = False
+        """Whether the numba paths are compiled (``warm_up_compiled``, once, before a loop)."""
         self._delivery = (Delivery.LOCKSTEP if config.sync is SyncMode.LOCKSTEP
                           else Delivery.REALTIME)
         self._command_drops = DropCounter(self.keys.actuator_cmd)
@@ -120,10 +121,6 @@ class PlantService:
     # -- control ----------------------------------------------------------------------
     def stop(self) -> None:
         self._stop.set()
-
-    @property
-    def commands_dropped_by_decoder(self) -> int:
-        return self._command_drops.total
 
     def close(self) -> None:
         for h in (self._commands, self._command_handle, self._controls,

@@ -213,13 +213,6 @@ def foh_discretization(Af, b, dt: float) -> tuple[np.ndarray, np.ndarray, np.nda
     return e[:n, :n], e[:n, n], e[:n, n + 1]
 
 
-def z_bar_from_states(zeta_u, zeta_y, u, y, error, Af, b) -> np.ndarray:
-    """``z_bar`` from filter states ``zeta_u`` (m, n), ``zeta_y`` (p, n) and signals (eq. (33))."""
-    du = np.asarray(zeta_u) @ Af.T + np.outer(u, b)
-    dy = np.asarray(zeta_y) @ Af.T + np.outer(y, b)
-    return np.concatenate([du.ravel(), dy.ravel(), np.atleast_1d(np.asarray(error, float))])
-
-
 @dataclass(frozen=True)
 class Parameterization:
     """``M_u`` (n x m n), ``M_y`` (n x p n), ``M_bar`` ((n+p) x (m n + p n + p)) and ``L``."""
