@@ -15,15 +15,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 from autopilot.mavlink import streams, telemetry
 from autopilot.mavlink.codec import mavlink
+from autopilot.mavlink.context import Handler, HandlerContext, Request
 from autopilot.mavlink.personality import autopilot_version
 from autopilot.mavlink.vehicle import Outcome, Result
-
-if TYPE_CHECKING:
-    from autopilot.mavlink.endpoint import MavlinkEndpoint, Request
 
 DEDUP_WINDOW_S = 1.5
 PROGRESS_PERIOD_S = 0.5
@@ -83,74 +80,74 @@ def _same(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
 
 
 # --- handlers ------------------------------------------------------------------------------
-def _change_speed(ep: MavlinkEndpoint, cmd: Command) -> Reply:
+def _change_speed(ctx: HandlerContext, cmd: Command) -> Reply:
     speed_type, speed = cmd.p(1), cmd.p(2)
     if speed_type not in (mavlink.SPEED_TYPE_AIRSPEED, mavlink.SPEED_TYPE_GROUNDSPEED):
         return Reply(mavlink.MAV_RESULT_DENIED, f"Speed type {speed_type:g} not supported")
     if speed == SPEED_NO_CHANGE:
         return Reply(mavlink.MAV_RESULT_ACCEPTED)
     if speed == SPEED_CRUISE:
-        speed = float(ep.params.get("AS_CRUISE"))
-    lo, hi = float(ep.params.get("AS_MIN")), float(ep.params.get("AS_MAX"))
+        speed = float(ctx.params.get("AS_CRUISE"))
+    lo, hi = float(ctx.params.get("AS_MIN")), float(ctx.params.get("AS_MAX"))
     if not math.isfinite(speed) or not lo <= speed <= hi:
         return Reply(mavlink.MAV_RESULT_DENIED, f"Speed {speed:g} outside {lo:g}..{hi:g} m/s")
-    return _from_outcome(ep.vehicle.set_airspeed_setpoint(speed), "Speed")
+    return _from_outcome(ctx.vehicle.set_airspeed_setpoint(speed), "Speed")
 
 
-def _autotune(ep: MavlinkEndpoint, cmd: Command) -> Reply:
+def _autotune(ctx: HandlerContext, cmd: Command) -> Reply:
     if cmd.p(1) == 1:
-        return _from_outcome(ep.vehicle.start_learning(), "Learning")
+        return _from_outcome(ctx.vehicle.start_learning(), "Learning")
     if cmd.p(1) == 0:
-        return _from_outcome(ep.vehicle.stop_learning(), "Stop learning")
+        return _from_outcome(ctx.vehicle.stop_learning(), "Stop learning")
     return Reply(mavlink.MAV_RESULT_DENIED, "AUTOTUNE_ENABLE p1 must be 0 or 1")
 
 
-def set_mode_number(ep: MavlinkEndpoint, base_mode: float, custom_mode: float) -> Reply:
+def set_mode_number(ctx: HandlerContext, base_mode: float, custom_mode: float) -> Reply:
     if not (int(base_mode) & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED):
         return Reply(mavlink.MAV_RESULT_DENIED, "Only custom modes are supported")
-    mode = ep.personality.mode_from_number(int(custom_mode)) if math.isfinite(custom_mode) \
+    mode = ctx.personality.mode_from_number(int(custom_mode)) if math.isfinite(custom_mode) \
         else None
     if mode is None:
         return Reply(mavlink.MAV_RESULT_DENIED, f"Mode {custom_mode:g} not available")
-    return _from_outcome(ep.vehicle.set_mode(mode), "Mode")
+    return _from_outcome(ctx.vehicle.set_mode(mode), "Mode")
 
 
-def _do_set_mode(ep: MavlinkEndpoint, cmd: Command) -> Reply:
-    return set_mode_number(ep, cmd.p(1), cmd.p(2))
+def _do_set_mode(ctx: HandlerContext, cmd: Command) -> Reply:
+    return set_mode_number(ctx, cmd.p(1), cmd.p(2))
 
 
-def producible(ep: MavlinkEndpoint, msg_id: int) -> list | None:
+def producible(ctx: HandlerContext, msg_id: int) -> list | None:
     """The message(s) REQUEST_MESSAGE can answer for ``msg_id``, else None."""
     if msg_id == mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
-        return [autopilot_version(ep.personality, ep.config.system_id)]
+        return [autopilot_version(ctx.personality, ctx.system_id)]
     if msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT:
-        return [telemetry.heartbeat(ep.personality, ep.snapshot())]
+        return [telemetry.heartbeat(ctx.personality, ctx.snapshot())]
     s = streams.STREAMS_BY_ID.get(msg_id)
     if s is None:
         return None
-    built = s.build(ep.telemetry_context())
+    built = s.build(ctx.telemetry_context())
     return built if isinstance(built, list) else [built]
 
 
-def _request_message(ep: MavlinkEndpoint, cmd: Command) -> Reply:
+def _request_message(ctx: HandlerContext, cmd: Command) -> Reply:
     msg_id = cmd.p(1)
-    msgs = producible(ep, int(msg_id)) if math.isfinite(msg_id) and msg_id >= 0 else None
+    msgs = producible(ctx, int(msg_id)) if math.isfinite(msg_id) and msg_id >= 0 else None
     if msgs is None:
         return Reply(mavlink.MAV_RESULT_UNSUPPORTED)
     return Reply(mavlink.MAV_RESULT_ACCEPTED, after=msgs)
 
 
-def _autopilot_capabilities(ep: MavlinkEndpoint, cmd: Command) -> Reply:
+def _autopilot_capabilities(ctx: HandlerContext, cmd: Command) -> Reply:
     return Reply(mavlink.MAV_RESULT_ACCEPTED,
-                 after=producible(ep, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION))
+                 after=producible(ctx, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION))
 
 
-def _home_position(ep: MavlinkEndpoint, cmd: Command) -> Reply:
+def _home_position(ctx: HandlerContext, cmd: Command) -> Reply:
     return Reply(mavlink.MAV_RESULT_ACCEPTED,
-                 after=producible(ep, mavlink.MAVLINK_MSG_ID_HOME_POSITION))
+                 after=producible(ctx, mavlink.MAVLINK_MSG_ID_HOME_POSITION))
 
 
-def _set_message_interval(ep: MavlinkEndpoint, cmd: Command, req: Request) -> Reply:
+def _set_message_interval(ctx: HandlerContext, cmd: Command, req: Request) -> Reply:
     msg_id, interval_us = cmd.p(1), cmd.p(2)
     if not (math.isfinite(msg_id) and math.isfinite(interval_us)):
         return Reply(mavlink.MAV_RESULT_DENIED, "Interval not finite")
@@ -158,17 +155,17 @@ def _set_message_interval(ep: MavlinkEndpoint, cmd: Command, req: Request) -> Re
         ok = interval_us in (0, 1e6)
         return Reply(mavlink.MAV_RESULT_ACCEPTED if ok else mavlink.MAV_RESULT_DENIED,
                      "" if ok else "Heartbeat stays at 1 Hz")
-    if not ep.schedule(req.link).set_interval(int(msg_id), interval_us, req.now_s):
+    if not ctx.schedule(req.link).set_interval(int(msg_id), interval_us, req.now_s):
         return Reply(mavlink.MAV_RESULT_UNSUPPORTED)
     return Reply(mavlink.MAV_RESULT_ACCEPTED)
 
 
-def _get_message_interval(ep: MavlinkEndpoint, cmd: Command, req: Request) -> Reply:
+def _get_message_interval(ctx: HandlerContext, cmd: Command, req: Request) -> Reply:
     msg_id = int(cmd.p(1)) if math.isfinite(cmd.p(1)) else -1
     if msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT:
         interval_us = 1_000_000
     elif msg_id in streams.STREAMS_BY_ID:
-        iv = ep.schedule(req.link).interval_s(msg_id)
+        iv = ctx.schedule(req.link).interval_s(msg_id)
         interval_us = -1 if iv is None else int(iv * 1e6)
     else:
         return Reply(mavlink.MAV_RESULT_UNSUPPORTED)
@@ -208,78 +205,88 @@ class CommandProcessor:
         self._recent: dict[tuple, tuple[tuple[float, ...], Reply, float]] = {}
         self.job: LearnJob | None = None
 
-    def handle(self, ep: MavlinkEndpoint, req: Request, cmd: Command) -> None:
+    def handle(self, ctx: HandlerContext, req: Request, msg: mavlink.MAVLink_message) -> None:
+        """Execute a COMMAND_LONG or COMMAND_INT and acknowledge it to the requester."""
+        cmd = Command.from_msg(msg)
         if cmd.command == CMD_LEARN:
-            self._learn(ep, req, cmd)
+            self._learn(ctx, req, cmd)
             return
         key = (req.link, req.peer, cmd.src_system, cmd.src_component, cmd.command)
         prev = self._recent.get(key)
         if prev is not None and req.now_s - prev[2] <= DEDUP_WINDOW_S and _same(prev[0],
                                                                                  cmd.params):
-            self._send(ep, req, cmd, prev[1], announce=False)
+            self._send(ctx, req, cmd, prev[1], announce=False)
             return
         if cmd.command in _SIMPLE:
-            reply = _SIMPLE[cmd.command](ep, cmd)
+            reply = _SIMPLE[cmd.command](ctx, cmd)
         elif cmd.command in _PER_LINK:
-            reply = _PER_LINK[cmd.command](ep, cmd, req)
+            reply = _PER_LINK[cmd.command](ctx, cmd, req)
         else:
             reply = Reply(mavlink.MAV_RESULT_UNSUPPORTED)
         self._recent[key] = (cmd.params, reply, req.now_s)
-        self._send(ep, req, cmd, reply, announce=True)
+        self._send(ctx, req, cmd, reply, announce=True)
 
-    def _send(self, ep: MavlinkEndpoint, req: Request, cmd: Command, reply: Reply,
+    def _send(self, ctx: HandlerContext, req: Request, cmd: Command, reply: Reply,
               announce: bool) -> None:
-        ep.ack(req, cmd.command, reply.result, reply.progress)
+        ctx.ack(req, cmd.command, reply.result, reply.progress)
         for m in reply.after:
-            ep.reply(req, m)
+            ctx.reply(req, m)
         if announce and reply.text:
-            ep.statustext(mavlink.MAV_SEVERITY_WARNING
+            ctx.statustext(mavlink.MAV_SEVERITY_WARNING
                           if reply.result != mavlink.MAV_RESULT_ACCEPTED
                           else mavlink.MAV_SEVERITY_INFO, reply.text)
 
-    def _learn(self, ep: MavlinkEndpoint, req: Request, cmd: Command) -> None:
+    def _learn(self, ctx: HandlerContext, req: Request, cmd: Command) -> None:
         job = self.job
         if job is not None:
             same = (job.cmd.src_system, job.cmd.src_component) == (cmd.src_system,
                                                                    cmd.src_component)
             if same:
-                ep.ack(req, cmd.command, mavlink.MAV_RESULT_IN_PROGRESS, self._progress(ep))
+                ctx.ack(req, cmd.command, mavlink.MAV_RESULT_IN_PROGRESS, self._progress(ctx))
             else:
-                ep.ack(req, cmd.command, mavlink.MAV_RESULT_TEMPORARILY_REJECTED)
+                ctx.ack(req, cmd.command, mavlink.MAV_RESULT_TEMPORARILY_REJECTED)
             return
-        before = ep.snapshot()
-        outcome = ep.vehicle.start_learning()
+        before = ctx.snapshot()
+        outcome = ctx.vehicle.start_learning()
         if not outcome.accepted:
-            self._send(ep, req, cmd, _from_outcome(outcome, "Learning"), announce=True)
+            self._send(ctx, req, cmd, _from_outcome(outcome, "Learning"), announce=True)
             return
-        after = ep.snapshot(refresh=True)
+        after = ctx.snapshot(refresh=True)
         target = before.learning_episode if before.learning_phase.active \
             else before.learning_episode + 1
         if after.learning_phase.active:
             target = after.learning_episode
         self.job = LearnJob(req, cmd, target, req.now_s, req.now_s)
-        ep.ack(req, cmd.command, mavlink.MAV_RESULT_IN_PROGRESS, self._progress(ep))
+        ctx.ack(req, cmd.command, mavlink.MAV_RESULT_IN_PROGRESS, self._progress(ctx))
 
-    def _progress(self, ep: MavlinkEndpoint) -> int:
-        p = ep.snapshot().learning_progress
+    def _progress(self, ctx: HandlerContext) -> int:
+        p = ctx.snapshot().learning_progress
         return int(min(99.0, max(0.0, 100.0 * p))) if math.isfinite(p) else 0
 
-    def tick(self, ep: MavlinkEndpoint, now_s: float) -> None:
+    def tick(self, ctx: HandlerContext, now_s: float) -> None:
         """Drive the learn job: periodic IN_PROGRESS, one final ack; expire the dedup cache."""
         self._recent = {k: v for k, v in self._recent.items()
                         if now_s - v[2] <= DEDUP_WINDOW_S}
         job = self.job
         if job is None:
             return
-        snap = ep.snapshot()
+        snap = ctx.snapshot()
         done = snap.learning_episode >= job.target_episode and not snap.learning_phase.active
         if done or now_s - job.started_s > LEARN_TIMEOUT_S:
             self.job = None
             ok = done and snap.learning_phase.name == "APPLIED"
-            ep.ack(job.req, job.cmd.command,
+            ctx.ack(job.req, job.cmd.command,
                    mavlink.MAV_RESULT_ACCEPTED if ok else mavlink.MAV_RESULT_FAILED,
                    100 if ok else 0)
             return
         if now_s - job.last_ack_s >= PROGRESS_PERIOD_S:
             job.last_ack_s = now_s
-            ep.ack(job.req, job.cmd.command, mavlink.MAV_RESULT_IN_PROGRESS, self._progress(ep))
+            ctx.ack(job.req, job.cmd.command, mavlink.MAV_RESULT_IN_PROGRESS, self._progress(ctx))
+
+
+def _on_command(ctx: HandlerContext, req: Request, msg: mavlink.MAVLink_message) -> None:
+    ctx.commands.handle(ctx, req, msg)
+
+
+HANDLERS: dict[str, Handler] = {"COMMAND_LONG": _on_command, "COMMAND_INT": _on_command}
+"""COMMAND_LONG and COMMAND_INT, both executed by the endpoint's :class:`CommandProcessor`."""

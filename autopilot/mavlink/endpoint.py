@@ -18,22 +18,25 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from autopilot.mavlink import events, params_protocol, services, signing, telemetry
+from autopilot.mavlink import commands, events, params_protocol, services, signing, telemetry
 from autopilot.mavlink.codec import MAVLink, mavlink, new_mavlink, pack, parse
-from autopilot.mavlink.commands import Command, CommandProcessor
+from autopilot.mavlink.commands import CommandProcessor
+from autopilot.mavlink.context import Handler, Peer, Request, merge_handlers
 from autopilot.mavlink.personality import ARDUPLANE, Personality
 from autopilot.mavlink.streams import RATE_PARAMS, StreamSchedule, grid_phase
 from autopilot.mavlink.telemetry import Origin, PositionIntegrator, TelemetryContext
 from autopilot.mavlink.vehicle import VehicleControl, VehicleSnapshot
 from autopilot.parameters import ParameterStore
 
-Peer = tuple[str, int] | None
-
 MAV_COMP_ID_ALL = 0
 _COMMANDS = ("COMMAND_LONG", "COMMAND_INT")
 # STATUSTEXT budget: a flood of bad commands must not become a flood of texts on every link.
 STATUSTEXT_PER_S = 10.0
 STATUSTEXT_BURST = 30.0
+
+HANDLERS: dict[str, Handler] = merge_handlers(commands.HANDLERS, params_protocol.HANDLERS,
+                                              services.HANDLERS)
+"""Every message we answer, by name; the handler modules' tables, none registered twice."""
 
 
 @dataclass(frozen=True)
@@ -58,17 +61,6 @@ class Outgoing:
     data: bytes
 
 
-@dataclass(frozen=True)
-class Request:
-    """Where a message came from, so replies go back to exactly that place."""
-
-    link: str
-    peer: Peer
-    src_system: int
-    src_component: int
-    now_s: float
-
-
 class _Link:
     def __init__(self, name: str, default_peer: Peer, stream: bool, mav: MAVLink,
                  schedule: StreamSchedule, link_number: int):
@@ -88,7 +80,8 @@ class _Link:
 
 class MavlinkEndpoint:
     """Router core. Construct with the vehicle, the parameters and a config; then
-    ``open_link``, feed ``receive``/``tick`` and send what they return."""
+    ``open_link``, feed ``receive``/``tick`` and send what they return. It is the handlers'
+    :class:`~autopilot.mavlink.context.HandlerContext`."""
 
     def __init__(self, vehicle: VehicleControl, params: ParameterStore,
                  config: EndpointConfig | None = None, personality: Personality = ARDUPLANE,
@@ -103,7 +96,7 @@ class MavlinkEndpoint:
         self._links: dict[str, _Link] = {}
         self._link_counter = 0
         self._out: list[Outgoing] = []
-        self._commands = CommandProcessor()
+        self.commands = CommandProcessor()
         self._position = PositionIntegrator(self.config.origin)
         self._snap = VehicleSnapshot()
         self._snap_fresh = False
@@ -120,18 +113,6 @@ class MavlinkEndpoint:
                                          "handler_errors": 0, "unsigned_refused": 0,
                                          "vehicle_errors": 0, "texts_dropped": 0}
         params.add_listener(self._on_param_change)
-        self._handlers: dict[str, Callable[[Request, object], None]] = {
-            "COMMAND_LONG": self._on_command, "COMMAND_INT": self._on_command,
-            "PARAM_REQUEST_LIST": lambda r, m: params_protocol.handle_request_list(self, r, m),
-            "PARAM_REQUEST_READ": lambda r, m: params_protocol.handle_request_read(self, r, m),
-            "PARAM_SET": lambda r, m: params_protocol.handle_set(self, r, m),
-            "REQUEST_DATA_STREAM": lambda r, m: services.request_data_stream(self, r, m),
-            "SET_MODE": lambda r, m: services.set_mode(self, r, m),
-            "TIMESYNC": lambda r, m: services.timesync(self, r, m),
-            "PING": lambda r, m: services.ping(self, r, m),
-            "MISSION_REQUEST_LIST": lambda r, m: services.mission_request_list(self, r, m),
-            "FILE_TRANSFER_PROTOCOL": lambda r, m: services.ftp_nak(self, r, m),
-        }
 
     # --- links -------------------------------------------------------------------------
     def open_link(self, name: str, now_s: float, default_peer: Peer = None,
@@ -213,7 +194,7 @@ class MavlinkEndpoint:
         for severity, text in events.changes(self._prev_snap, snap):
             self.statustext(severity, text)
         self._prev_snap = snap
-        self._commands.tick(self, now_s)
+        self.commands.tick(self, now_s)
         self._flush_pending()
         ctx = None
         built: dict[int, list] = {}
@@ -235,7 +216,11 @@ class MavlinkEndpoint:
         due = [lk.schedule.next_due_s() for lk in self._links.values()]
         return min(due) if due else float("inf")
 
-    # --- services for handlers ---------------------------------------------------------
+    # --- services for handlers (the HandlerContext) ------------------------------------
+    @property
+    def system_id(self) -> int:
+        return self.config.system_id
+
     def snapshot(self, refresh: bool = False) -> VehicleSnapshot:
         if refresh or not self._snap_fresh:
             try:
@@ -337,7 +322,7 @@ class MavlinkEndpoint:
 
     def _dispatch(self, req: Request, msg) -> None:
         mtype = msg.get_type()
-        handler = self._handlers.get(mtype)
+        handler = HANDLERS.get(mtype)
         if handler is None:
             return
         if mtype not in ("TIMESYNC", "PING") and not self._addressed_to_us(msg):
@@ -348,11 +333,8 @@ class MavlinkEndpoint:
                 self.ack(req, msg.command, mavlink.MAV_RESULT_DENIED)
             return
         try:
-            handler(req, msg)
+            handler(self, req, msg)
         except Exception:  # noqa: BLE001 - one bad message must not take the link down
             self.counters["handler_errors"] += 1
             if mtype in _COMMANDS:
                 self.ack(req, msg.command, mavlink.MAV_RESULT_FAILED)
-
-    def _on_command(self, req: Request, msg) -> None:
-        self._commands.handle(self, req, Command.from_msg(msg))

@@ -8,56 +8,63 @@ PARAM_VALUE to all links, carrying the unchanged value when the set was refused.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 from autopilot.mavlink.codec import PARAM_ID_MAX_CHARS, mavlink, text_field
+from autopilot.mavlink.context import Handler, HandlerContext, Request
 from autopilot.parameters import ParameterStore, ParamType
-
-if TYPE_CHECKING:
-    from autopilot.mavlink.endpoint import MavlinkEndpoint, Request
 
 _MAV_TYPE = {ParamType.INT32: mavlink.MAV_PARAM_TYPE_INT32,
              ParamType.REAL32: mavlink.MAV_PARAM_TYPE_REAL32}
 
 
-def encode_value(ptype: ParamType, value: float | int) -> float:
-    """C-cast encoding: the numeric value as float (exact for |INT32| < 2**24)."""
+def encode_value(value: float | int) -> float:
+    """C-cast encoding: the numeric value as float, whatever the parameter's type (an INT32 of
+    6 travels as 6.0; exact for |INT32| < 2**24, which every INT32 bound in the table is). The
+    type travels beside the value, in ``param_type``; the bytewise encoding, which would need
+    it here, is not offered (our identity is ArduPilot's)."""
     return float(value)
 
 
-def decode_value(ptype: ParamType, wire_value: float) -> float:
-    """Inverse of :func:`encode_value` (INT32 rounding happens in the store)."""
+def decode_value(wire_value: float) -> float:
+    """Inverse of :func:`encode_value`: the float as sent. Whether an INT32 parameter's value is
+    an integer is the store's judgement (``ParameterStore.set`` refuses 6.5 and stores 6.0 as
+    the int 6), so it is made once, for ground stations and the autopilot alike."""
     return float(wire_value)
 
 
 def param_value(store: ParameterStore, name: str) -> mavlink.MAVLink_param_value_message:
     d = store.definition(name)
     return mavlink.MAVLink_param_value_message(
-        name.encode("ascii"), encode_value(d.type, store.get(name)), _MAV_TYPE[d.type],
+        name.encode("ascii"), encode_value(store.get(name)), _MAV_TYPE[d.type],
         len(store), store.index(name))
 
 
-def handle_request_list(ep: MavlinkEndpoint, req: Request, msg) -> None:
-    for d in ep.params.definitions:
-        ep.reply(req, param_value(ep.params, d.name))
+def handle_request_list(ctx: HandlerContext, req: Request, msg) -> None:
+    for d in ctx.params.definitions:
+        ctx.reply(req, param_value(ctx.params, d.name))
 
 
-def handle_request_read(ep: MavlinkEndpoint, req: Request, msg) -> None:
+def handle_request_read(ctx: HandlerContext, req: Request, msg) -> None:
     if msg.param_index >= 0:
-        name = ep.params.name_at(msg.param_index)
+        name = ctx.params.name_at(msg.param_index)
     else:
         name = text_field(msg.param_id)[:PARAM_ID_MAX_CHARS]
-    if name is not None and name in ep.params:
-        ep.reply(req, param_value(ep.params, name))
+    if name is not None and name in ctx.params:
+        ctx.reply(req, param_value(ctx.params, name))
 
 
-def handle_set(ep: MavlinkEndpoint, req: Request, msg) -> None:
+def handle_set(ctx: HandlerContext, req: Request, msg) -> None:
     name = text_field(msg.param_id)[:PARAM_ID_MAX_CHARS]
-    if name not in ep.params:
-        ep.statustext(mavlink.MAV_SEVERITY_WARNING, f"Unknown parameter {name}")
+    if name not in ctx.params:
+        ctx.statustext(mavlink.MAV_SEVERITY_WARNING, f"Unknown parameter {name}")
         return
-    d = ep.params.definition(name)
-    result = ep.params.set(name, decode_value(d.type, msg.param_value))
+    result = ctx.params.set(name, decode_value(msg.param_value))
     if not result.ok:
-        ep.statustext(mavlink.MAV_SEVERITY_WARNING, result.reason)
-    ep.queue_param_echo(name)  # echoed to all links, changed or not
+        ctx.statustext(mavlink.MAV_SEVERITY_WARNING, result.reason)
+    ctx.queue_param_echo(name)  # echoed to all links, changed or not
+
+
+HANDLERS: dict[str, Handler] = {
+    "PARAM_REQUEST_LIST": handle_request_list,
+    "PARAM_REQUEST_READ": handle_request_read,
+    "PARAM_SET": handle_set,
+}

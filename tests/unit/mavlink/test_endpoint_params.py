@@ -1,10 +1,12 @@
 """Parameter protocol: list, read, set with echo to all links, C-cast encoding."""
 
+import struct
+
 import pytest
 
 from autopilot.mavlink.codec import mavlink
-from autopilot.mavlink.params_protocol import encode_value
-from autopilot.parameters import PARAMETERS, ParamType
+from autopilot.mavlink.params_protocol import decode_value, encode_value
+from autopilot.parameters import PARAMETERS, ParameterStore, ParamType
 
 from .conftest import of_type
 
@@ -33,7 +35,26 @@ def test_types_are_int32_or_real32_and_c_cast_encoded(world):
     n = by_name["EXC_NSINES"]
     assert n.param_type == mavlink.MAV_PARAM_TYPE_INT32 and n.param_value == 50.0
     assert by_name["AS_MAX"].param_type == mavlink.MAV_PARAM_TYPE_REAL32
-    assert encode_value(ParamType.INT32, 7) == 7.0
+    assert encode_value(7) == 7.0
+
+
+def test_c_cast_codec_carries_every_value_exactly_and_the_store_types_it():
+    """C-cast: the value travels as a float whatever its type, so the codec takes no type;
+    every INT32 value the table allows is exact in a float32 (|v| < 2**24), and an INT32
+    comes back out of the store as an int (6.0 -> 6) or is refused when it is not one."""
+    for d in PARAMETERS:
+        if d.type is ParamType.INT32:
+            assert max(abs(d.minimum), abs(d.maximum)) < 2**24, d.name
+        for v in (d.minimum, d.default, d.maximum):
+            wire = struct.unpack("<f", struct.pack("<f", encode_value(v)))[0]  # float32 on air
+            assert type(encode_value(v)) is float and decode_value(wire) == pytest.approx(v,
+                                                                                          rel=1e-7)
+            if d.type is ParamType.INT32:
+                assert decode_value(wire) == v
+    store = ParameterStore()
+    assert store.set("EXC_NSINES", decode_value(encode_value(12))).ok
+    assert type(store.get("EXC_NSINES")) is int and store.get("EXC_NSINES") == 12
+    assert not store.set("EXC_NSINES", decode_value(12.5)).ok
 
 
 def test_read_by_name_and_by_index(world):
