@@ -7,7 +7,7 @@ v = -K0 z + e (the paper's "v = -K0 z + e") and every control step, with its
 sub-samples, goes to a ``PanelAccumulator`` (O(interval) memory; see
 ``learning.panels`` for why whole steps are the quadrature panels). The
 learning v is the MEASURED actuator rate of u_p = [delta_ao, delta_ec], which
-equals the commanded rate unless a rate limit bites (irl-notes section 2).
+equals the commanded rate unless a rate limit bites (docs/theory/irl.md section 2).
 When the window is full the episode hands the data to a solver; the caller
 runs it off the control path and returns the ``LearningResult``.
 

@@ -27,7 +27,7 @@ each channel is estimated from its own readings (third differences,
 What it does (``python -m bench.hold_wander``): the hold's dihedral wander on ``typical``
 about halves on average (nonlinear plant, 6 seeds, 150 s: 0.42 to 0.23 deg rms), not on
 every seed; what is left is chiefly the vertical speed's noise, which the gain's altitude
-terms chase (``autopilot/learning/README.md``, "The hold on noisy sensors").
+terms chase (``docs/learning/noisy-sensors.md``, "The hold on noisy sensors").
 
 Discrete at the control step h (Van Loan), steady-state gain from the filtering Riccati
 equation; one predict-correct per Sensors sample, and the law's z is the filtered state's

@@ -22,8 +22,9 @@ the stretches' means about their block's mean, pooled over the blocks. The naive
 (the state-variable filters) and moved by the noise through the feedback, and on the
 ``typical`` sensors (and 1/100 of them) the spread of 2 s means was 2.5-5 times the naive
 figure, so that a steady aircraft was never steady (measured: 0 % of 60 s). Stretches of
-0.4 s follow the measured spread within a factor 0.8-2 on every signal (README,
-"Noisy sensors"). A smooth transient has stretches of nearly equal means, hence a small
+0.4 s follow the measured spread within a factor 0.8-2 on every signal
+(``docs/learning/noisy-sensors.md``). A smooth transient has stretches of nearly equal means,
+hence a small
 error, and is still caught.
 """
 

@@ -14,7 +14,7 @@ Dropping h leaves the learner's z = x_p' unclosed: V' and alpha' depend on h thr
 the air density (A_full[0, 2] = 6.8e-5 1/s per ft at 5 deg) and h' = V sin(gamma) is
 not a function of z, so z' = A_p z + B_p v holds only to about 1e-4 on the plant's own
 data, enough to bias repeated learning by cost gaps of 1e-3
-(``autopilot/learning/README.md``, "Why the learner keeps the altitude").
+(``docs/learning/algorithm1.md``, "Why the learner keeps the altitude").
 
 Jacobians by central differences with steps scaled to each variable
 (truncation error ~ h^2 f''' ~ 1e-12 here); ``scheme="richardson"`` combines two

@@ -45,7 +45,8 @@ N_REPEATS = 50  # the paper's Fig. 17 uses 50 runs
 STEP_FT_S = 5.0
 ENVELOPE_DEG = tuple(range(0, 21))
 PAPER_PROTOCOL = {"IRL_FROM_K0": 1, "IRL_REFINE": 0, "IRL_WINDOW": 41.6, "EXC_RMS": 1e-8}
-"""The paper's Algorithm 1 from K0 (README: a small excitation over a long window)."""
+"""The paper's Algorithm 1 from K0 (a small excitation over a long window:
+docs/learning/algorithm1.md)."""
 
 
 def _plt():
@@ -240,8 +241,8 @@ def noise_section(seeds, scales, limits_seeds=range(3), limits_rms=(3e-4, 1e-3, 
              "nonlinear plant at 5 deg, the `typical` sensor set scaled, default parameters, "
              f"one run per seed ({len(seeds)} seeds per row) from the start gain. Cost gap of "
              "the gain in use after an applied run; excursions of the true state from trim "
-             "while exciting; the reasons of the others. autopilot/learning/README.md, "
-             "'Noisy sensors', says why the noisy rows are rejected.", ""]
+             "while exciting; the reasons of the others. docs/learning/noisy-sensors.md "
+             "says why the noisy rows are rejected.", ""]
     head = ("| sensors | applied | gap median | gap worst | airspeed excursion (m/s) | "
             "dihedral excursion (deg) | refused / rejected: reasons |\n"
             "| --- | --- | --- | --- | --- | --- | --- |")
@@ -283,7 +284,7 @@ def run(out: Path = OUT, n_repeats: int = N_REPEATS, envelope_deg=ENVELOPE_DEG,
              f"h', theta', q', eta', eta_dot', e], R = diag({_diag(Rw)}): the autopilot's "
              "default parameters (the paper's Table 2 is missing from our copy). Unlike the "
              "paper, the learner keeps the altitude (its z entry is the climb rate h'): "
-             "without it repeated learning drifts (autopilot/learning/README.md).", ""]
+             "without it repeated learning drifts (docs/learning/algorithm1.md).", ""]
 
     # -- Figs. 3-4: trim and poles against the dihedral (plant_sim's analysis) ------------
     result = sweep(parse_eta_range_deg("0:40:1"))
@@ -314,7 +315,8 @@ def run(out: Path = OUT, n_repeats: int = N_REPEATS, envelope_deg=ENVELOPE_DEG,
                       f"Learning from K0 = 0 on the real autopilot: accepted = "
                       f"{zero['accepted']}, reason: *{zero['reason']}*. The augmented "
                       "system has an integrator eigenvalue at 0, so K0 = 0 is not a "
-                      "stabilizing policy (irl-notes section 1). The paper's protocol starts "
+                      "stabilizing policy (docs/theory/irl.md section 1). The paper's protocol "
+                      "starts "
                       "from K0 = integral action on e plus climb-rate damping on h' "
                       f"([{old['IRL_K0_I0']:g}, {old['IRL_K0_I1']:g}] rad/ft and "
                       f"[{old['IRL_K0_H0']:g}, {old['IRL_K0_H1']:g}] rad/ft); a fresh vehicle "
@@ -502,7 +504,7 @@ def run(out: Path = OUT, n_repeats: int = N_REPEATS, envelope_deg=ENVELOPE_DEG,
               "protocol starts Algorithm 1 from integral action plus climb-rate damping and "
               "Algorithm 2 from K_lqr(Q, 100 R) M_bar; the default starts from the gain in use.",
               "- **The altitude left out** of the design model: repeated learning drifts "
-              "(autopilot/learning/README.md); Algorithm 1 keeps it, Algorithm 2 (whose "
+              "(docs/learning/algorithm1.md); Algorithm 1 keeps it, Algorithm 2 (whose "
               "filters cannot) averages its effect over a long window.",
               "- **The Algorithm 2 transient**: the paper collects data from t = 0 with cold "
               "filters; the parameterization error decays only like (5t)^5 exp(-5t) (Fig. 16, "

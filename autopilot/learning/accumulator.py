@@ -1,7 +1,7 @@
 """Online accumulation of the IRL data matrices ``delta_zz``, ``I_zz``, ``I_zv`` (eq. (26)).
 
 Over ``N`` intervals ``[t_{j-1}, t_j]`` of length ``dT`` (seed paper, text before eq. (26), with
-the corrections of ``irl-notes.md`` Section 1):
+the corrections of ``docs/theory/irl.md`` section 1):
 
 - ``delta_zz[j] = zhat(t_j) - zhat(t_{j-1})`` with ``zhat = [z_a z_b]_{a <= b}`` (q columns,
   ``q = n_z (n_z + 1) / 2``);

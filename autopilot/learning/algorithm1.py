@@ -2,7 +2,7 @@
 
 Along any trajectory of ``z' = A z + B v`` (the learning input ``v = -K0 z + e`` included), the
 Kleinman pair ``(P_i, K_{i+1} = R^-1 B^T P_i)`` satisfies, over each interval (the paper's
-eq. (24) with its left side reversed and ``x`` written for ``z``, ``irl-notes.md`` Section 1):
+eq. (24) with its left side reversed and ``x`` written for ``z``, ``docs/theory/irl.md`` section 1):
 
     z(t+dT)^T P_i z(t+dT) - z(t)^T P_i z(t)
         = -int z^T (Q + K_i^T R K_i) z + 2 int (v + K_i z)^T R K_{i+1} z.
@@ -11,7 +11,7 @@ Stacked over ``N`` intervals this is eq. (26), ``Psi_i [p_i; vec K_{i+1}] = Phi_
 ``Psi_i = [delta_zz, -2 I_zz (I_{n+p} (x) K_i^T R) - 2 I_zv (I_{n+p} (x) R)]`` (the paper's
 ``I_n`` must be ``I_{n+p}``) and ``Phi_i = -I_zz vec(Q_i)``.
 
-Operator solve (``irl-notes.md`` Section 5). ``Psi_i``'s columns are ``delta_zz`` and linear
+Operator solve (``docs/theory/irl.md`` section 5). ``Psi_i``'s columns are ``delta_zz`` and linear
 maps of ``Theta = [I_zz, I_zv]`` (distinct columns, ``q + m n_z`` of them). ``Theta`` is
 column-scaled and QR-factored once; ``X = Theta^+ delta_zz`` (``q`` right-hand sides) is
 computed once. Writing ``W = R K_{i+1}`` and ``X = [X_zz; X_zv]``, eq. (26) becomes

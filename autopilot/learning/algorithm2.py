@@ -6,7 +6,7 @@ Filters (seed paper eq. (10), Rizvi & Lin): for each input and output channel
 ``x_p = M_u zeta_u + M_y zeta_y + eps`` where ``eps' = (A_p - L C_p) eps`` decays with the
 observer poles, like ``(5t)^5 exp(-5t)``: it is not the "small constant" of the paper's text
 after eq. (32), so the first seconds of data must be discarded (at least 7.5 s from a cold
-filter start, ``irl-notes.md`` Section 3) or the filters started at their steady state.
+filter start, ``docs/theory/irl.md`` section 3) or the filters started at their steady state.
 
 Learning runs Algorithm 1's solver on ``z_bar = [zeta_u'; zeta_y'; e]`` (eq. (33);
 ``m n + p n + p = 19`` entries), where ``zeta' = Af zeta + b s`` comes from the filter states

@@ -1,8 +1,9 @@
 """Learning on noisy sensors: output error on antithetic windows, as a learning run (pure).
 
 The paper's IRL (Algorithms 1 and 2) needs the state derivatives' integrals to about the
-accuracy of its excitation's effect; on real sensors that is out of reach (``README.md``,
-"Noisy sensors"). This is the alternative the autopilot offers (``IRL_METHOD`` 1): a run
+accuracy of its excitation's effect; on real sensors that is out of reach
+(``docs/learning/noisy-sensors.md``). This is the alternative the autopilot offers
+(``IRL_METHOD`` 1): a run
 flies two windows from the same steady flight, the excitation ``+w`` and then, after a quiet
 gap, ``-w`` (the same multisine mirrored). :class:`AntitheticRecorder` keeps the raw
 readings of both windows at every physics sub-sample the plant publishes (NaN where a

@@ -1,6 +1,6 @@
 """The augmented (PI) system of the velocity hold, its LQR-PI baseline and Kleinman's iteration.
 
-Seed paper Section III-B, eqs. (15)-(20), with the corrections of ``irl-notes.md`` Section 1:
+Seed paper Section III-B, eqs. (15)-(20), with the corrections of ``docs/theory/irl.md`` section 1:
 
 - plant ``x_p' = A_p x_p + B_p u``, ``y = C_p x_p``; tracking error ``e = y - y_cmd`` (13),
   its integral ``e_I`` (14); augmented state ``x = [x_p; e_I]`` with

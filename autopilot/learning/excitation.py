@@ -4,7 +4,8 @@ A sum of sinusoids per input channel, drawn independently per channel (the same 
 inputs makes the data rank deficient: 35 of 42 columns on the VFA), with random phases,
 log-uniform frequencies in a band and a target rms. The seed paper's eq. (38),
 ``e = 1000 sum_{i=1}^{200} sin(w_i t)`` with ``w_i`` uniform in [-200, 200] rad/s, is available
-as :func:`paper_eq38` (its amplitude keeps any real actuator saturated; see ``irl-notes.md``).
+as :func:`paper_eq38` (its amplitude keeps any real actuator saturated;
+``docs/theory/irl.md`` section 2).
 """
 
 from __future__ import annotations

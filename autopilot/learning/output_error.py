@@ -1,7 +1,7 @@
 """Output-error identification on antithetic windows (issue 15: learning on noisy sensors).
 
 Not the paper's method: a data-driven alternative for the noisy sensors the paper's IRL
-cannot use (``README.md``, "Noisy sensors"). Two learning windows are flown from the same
+cannot use (``docs/learning/noisy-sensors.md``). Two learning windows are flown from the same
 steady flight with mirrored excitations ``+w`` and ``-w``; their **odd part**
 
     y_odd = (y(+w) - y(-w)) / 2,    u_odd = (u(+w) - u(-w)) / 2

@@ -1,6 +1,6 @@
 """Named learning settings: good defaults, and the seed paper's settings for comparison.
 
-``ALGORITHM1`` / ``ALGORITHM2`` are the defaults (``irl-notes.md`` Sections 2-3): 1 ms samples,
+``ALGORITHM1`` / ``ALGORITHM2`` are the defaults (docs/theory/irl.md sections 2-3): 1 ms samples,
 composite Boole quadrature, independent 50-sine excitation per input in 0.2-50 rad/s (highest
 frequency x sample step = 0.05) of 1e-6 rad/s rms per channel, Algorithm 1 over N = 200
 intervals of 52 ms (10.4 s), Algorithm 2 over N = 400 intervals of 52 ms (20.8 s: long enough

@@ -2,7 +2,7 @@
 
 Each learning interval ``[t_j, t_j + dT]`` holds ``k + 1`` equally spaced samples, step
 ``h = dT / k``. The quadrature error times the conditioning of the data sets the accuracy of
-Algorithm 1 (``irl-notes.md`` Section 2): the trapezoid rule (error O(h^2)) is unusable,
+Algorithm 1 (``docs/theory/irl.md`` section 2): the trapezoid rule (error O(h^2)) is unusable,
 Simpson (O(h^4)) needs many sub-steps, composite Boole (O(h^6)) with 20-40 samples per interval
 reaches 1e-8. Boole is the default.
 """

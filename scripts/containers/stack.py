@@ -9,7 +9,8 @@ PID) and Debian's docker-compose 1.29, on ``docker-compose.yml`` plus
 
 1. ``docker-compose config`` accepts the files (a broken file fails here);
 2. ``up -d``: every long-running service runs and every healthcheck goes healthy;
-3. ``--profile test up --exit-code-from gcs-check gcs-check`` exits 0 (the README's command);
+3. ``--profile test up --exit-code-from gcs-check gcs-check`` exits 0 (the command of
+   ``docs/containers.md``);
 4. ``python -m gcs_tools learn`` over TCP 5760 (the published port) learns a gain;
 5. ``down`` leaves no container, network or volume of the project.
 

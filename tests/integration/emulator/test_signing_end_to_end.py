@@ -5,7 +5,7 @@ Without the key (pymavlink, ``gcs_tools`` with no ``--signing-key``, MAVProxy be
 ``signing key``) every command is DENIED and parameter writes are ignored, while telemetry
 keeps flowing to them; ``gcs_tools learn`` and ``setpoint`` with ``--signing-key`` work, and so
 does MAVProxy once given the passphrase, by ``signing key`` or ``~/.mavproxy/signing.keys``
-(the README's set-up). The key, its hex and the
+(the set-up of docs/flying.md). The key, its hex and the
 passphrase appear in no log, output, state file or tlog of ours.
 """
 

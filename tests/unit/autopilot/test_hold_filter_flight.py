@@ -79,7 +79,7 @@ def test_the_wander_sits_at_the_closed_loops_slow_pair():
     """``studies.hold_wander --transfer``: the factory gain's closed loop on the design model
     has a slow pair (-0.027 +- 0.021j rad/s); near it an error in the law's altitude moves
     the dihedral a thousand times more than at rest (4.6 deg per ft at 0.03 rad/s, 0.004 at
-    0: the learning README's figure for a constant offset). The frequency response is
+    0: docs/learning/noisy-sensors.md's figure for a constant offset). The frequency response is
     checked against the loop flown in time (exact discretization, 0.1 s steps): a constant
     altitude error, and a sine at 0.03 rad/s after its transient."""
     from scipy.linalg import expm

@@ -64,7 +64,7 @@ def test_design_model_is_the_papers_selection(vfa_reference):
     np.testing.assert_allclose(dm.A, a_ref[np.ix_(keep, keep)], atol=1e-6 * np.abs(a_ref).max())
     np.testing.assert_allclose(dm.B, b_ref[np.ix_(keep, [2, 3])], atol=1e-6 * np.abs(b_ref).max())
     np.testing.assert_array_equal(dm.C, [[1, 0, 0, 0, 0, 0]])
-    # Seed paper / vfa-model.md: the eta = 5 deg design model is open-loop stable.
+    # Seed paper / docs/theory/vfa-model.md: the eta = 5 deg design model is open-loop stable.
     assert np.max(dm.poles().real) < 0
 
 
