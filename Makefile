@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: venv run test test-long test-containers test-unit lint bench soak report clean
+.PHONY: venv run test test-long test-containers test-unit lint bench soak report docs clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -22,6 +22,7 @@ run: $(STAMP)
 test: $(STAMP)
 	bash scripts/install-test-deps.sh
 	$(PY) -m pytest -q --durations=15 -m "not long" --ignore=tests/containers
+	$(MAKE) --no-print-directory docs
 	$(MAKE) --no-print-directory test-containers
 
 # The learning campaigns of issue 11 (50 runs, 20 Algorithm 2 runs, the envelope 0-20 deg
@@ -51,6 +52,11 @@ soak: $(STAMP)
 
 report: $(STAMP)
 	$(PY) -m report
+
+# The documentation site (MkDocs, Material theme) into site/; --strict: a broken link or a
+# stale generated reference page fails the build (and so `make test`).
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
 
 clean:
 	rm -rf $(VENV) .pytest_cache
