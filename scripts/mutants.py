@@ -20,7 +20,9 @@ Mutations (``--list``):
   learned;
 - ``a2-start-gain``: the same for Algorithm 2 (z of dimension above 9: its 19 ``z_bar``);
 - ``oe-start-model``: the output-error fit returns the model it started from (the
-  packaged 5 deg model), accepted, and the gain is designed on it.
+  packaged 5 deg model), accepted, and the gain is designed on it;
+- ``psd-unchecked``: the semidefiniteness check of ``P`` (``checks.psd_problem``: the data
+  show K0 is not stabilizing, or the final ``P``) never finds a problem.
 """
 
 from __future__ import annotations
@@ -59,6 +61,11 @@ MUTATIONS = {
         "    if n_z > 9:  # MUTANT a2-start-gain: the start gain, as if learned\n"
         "        K = np.asarray(K0, float)\n" + _A1_RETURN,
         "Algorithm 2's solve (same policy iteration, z_bar of 19) returns its start gain"),
+    "psd-unchecked": Mutation(
+        "autopilot/learning/checks.py",
+        "        np.linalg.cholesky(P + shift * np.eye(P.shape[0]))\n        return None\n",
+        "        return None  # MUTANT psd-unchecked: no P is ever indefinite\n",
+        "the policy iteration's P_0 and final-P semidefiniteness checks pass whatever P is"),
     "oe-start-model": Mutation(
         "autopilot/learning/antithetic.py",
         "    n_read = int(taken.sum())\n",
@@ -104,6 +111,16 @@ def apply(dest: Path, name: str) -> None:
     path.write_text(text.replace(m.anchor, m.replacement, 1))
 
 
+_PYTEST_IN_COPY = """
+import sys
+# the venv's editable install would import a module missing from the copy from /work/main
+sys.meta_path[:] = [f for f in sys.meta_path if "__editable__" not in getattr(f, "__module__", "")
+                    and "__editable__" not in getattr(type(f), "__module__", "")]
+import pytest
+sys.exit(pytest.main(sys.argv[1:]))
+"""
+
+
 def run_tests(tree: Path, node_ids: list[str], timeout_s: float) -> dict[str, str]:
     """The node ids run in ``tree`` (one pytest run): each test's 'pass' or 'FAIL' by its
     node id (a file or a parametrized test gives one row per test it collects; a test that
@@ -115,7 +132,7 @@ def run_tests(tree: Path, node_ids: list[str], timeout_s: float) -> dict[str, st
         raise SystemExit(f"the copy's code is not what gets imported: {probe.stdout.strip()}")
     xml = tree / "mutants-junit.xml"
     try:
-        p = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+        p = subprocess.run([sys.executable, "-c", _PYTEST_IN_COPY, "-q", "-p", "no:cacheprovider",
                             f"--junitxml={xml}", *node_ids], cwd=tree, env=env,
                            capture_output=True, text=True, timeout=timeout_s)
         print("\n".join(f"  {tree.name}: {line}" for line in p.stdout.strip().splitlines()[-1:]),
@@ -131,6 +148,11 @@ def run_tests(tree: Path, node_ids: list[str], timeout_s: float) -> dict[str, st
             bad = any(c.tag in ("failure", "error") for c in case)
             skipped = any(c.tag == "skipped" for c in case)
             results[node] = "skip" if skipped else ("FAIL" if bad else "pass")
+    for node in node_ids:  # a node that did not even collect (an import error) fails
+        if not any(k == node or k.startswith(node + "::") or k.startswith(node + "[")
+                   for k in results):
+            results = {k: v for k, v in results.items() if not k.startswith(".py::")}
+            results[node] = "ERROR"
     return results
 
 

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from autopilot.baseline import load_design_model, with_model
+from autopilot.baseline import factory_gain, load_design_model, with_model
 from autopilot.boundary import burst_from_message, command_message, measurement_from_sensors
 from autopilot.core import AutopilotCore
 from autopilot.episode import AntitheticEpisode
@@ -24,7 +24,8 @@ WINDOW_S = 30.0
 GAP_S = 5.0
 
 
-def _vehicle(overrides: dict, scale: float = 0.01, seed: int = 0, model: bool = True):
+def _vehicle(overrides: dict, scale: float = 0.01, seed: int = 0, model: bool = True,
+             eta_deg: float = 5.0):
     values = ParameterStore().values()
     values.update({"IRL_METHOD": 1, "OE_WINDOW": WINDOW_S, "OE_GAP": GAP_S, **overrides})
     s = control_settings(values, seed=seed)
@@ -32,7 +33,8 @@ def _vehicle(overrides: dict, scale: float = 0.01, seed: int = 0, model: bool = 
         s = with_model(s, load_design_model())
     core = AutopilotCore(s)
     plant = PlantCore(PlantConfig(model=PlantModel.LINEAR, sensor_set="typical",
-                                  sensor_scale=scale, seed=seed))
+                                  sensor_scale=scale, seed=seed,
+                                  eta0_rad=math.radians(eta_deg)))
     for _ in range(3000):
         offline.step(core, plant)
         if plant.step > 100 * (s.steady_time_s + 1) and core.steady()[0]:
@@ -53,8 +55,16 @@ def _fly_run(core, plant, max_steps=20_000):
 
 
 def test_an_output_error_run_learns_a_near_optimal_gain_and_applies_it():
-    # 1/1000 of typical: 30 s windows are enough (at 1/100 they predict 0.017: rejected)
-    core, plant = _vehicle({}, scale=1e-3)
+    # 1/1000 of typical: 30 s windows are enough (at 1/100 they predict 0.017: rejected).
+    # The plant at 7 deg, the fit from the packaged 5 deg model: neither the start model
+    # nor the gain in use (the factory gain, cost gap 8.3e-3 there) is the plant's, so a
+    # fit that returned its start model would keep the gap. Measured: 8.3e-3 -> 6.9e-5
+    # (predicted 3.3e-5, p90 9.4e-5); at 8 deg this excitation moves the dihedral 0.5 deg
+    # and is stopped.
+    gap_start = Judge().gap(factory_gain(load_design_model()), 7.0)
+    assert 5e-3 < gap_start < 1e-2, gap_start
+    core, plant = _vehicle({}, scale=1e-3, eta_deg=7.0)
+    np.testing.assert_array_equal(core.gain.K, factory_gain(load_design_model()))
     assert core.start_learning().accepted
     assert isinstance(core.episode, AntitheticEpisode)
     assert "output error" in core.events[-1] and "+w 30 s" in core.events[-1]
@@ -62,8 +72,8 @@ def test_an_output_error_run_learns_a_near_optimal_gain_and_applies_it():
     r = core.last_result
     assert r is not None and r.accepted, (r.reason if r else None, core.events[-3:])
     assert core.modes.mode is AutopilotMode.HOLD_LEARNED and core.gain_source == "learned"
-    gap = Judge().gap(core.gain.K, 5.0)
-    assert gap <= 1e-3, gap
+    gap = Judge().gap(core.gain.K, 7.0)
+    assert gap <= 7e-4, gap  # measured 6.9e-5
     assert r.details["chi2_per_dof"] == pytest.approx(1.0, abs=0.05)
     assert gap <= r.details["predicted_gap_p90"] and r.details["predicted_gap"] <= 1e-2
     assert dv < 0.5 and deta < 0.5

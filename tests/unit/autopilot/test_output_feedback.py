@@ -92,15 +92,21 @@ def _fly_learning(seed: int):
 def test_algorithm2_learns_through_the_core_on_the_nonlinear_plant_from_v_and_actuators():
     # The bar of the learning issue (Algorithm 2, nonlinear plant): stabilizing, cost within
     # 1e-2 of the optimum in the median; the gain is judged on plant_sim's linearization.
+    # The run starts from Algorithm 2's factory gain K_lqr M_bar, 0.264 off the optimum of
+    # its own cost (its Q_bar, its 6-state design model): a learner that kept it fails.
     dm = load_design_model()
     gaps = []
     for seed in range(3):
         core, results, s = _fly_learning(seed)
         assert core.modes.mode is AutopilotMode.HOLD_LEARNED, [r.reason for r in results]
+        assert results[-1].accepted, results[-1].reason
+        if seed == 0:
+            gap_start = cost_gap(dm, results[-1].K_history[0], s)
+            assert gap_start > 0.1, gap_start  # 0.264: the gain the run started from
         gap = cost_gap(dm, core.gain.K, s)
         assert math.isfinite(gap), f"seed {seed}: accepted but not stabilizing"
         gaps.append(gap)
     print("Algorithm 2 through the core, nonlinear plant: cost gaps",
           " ".join(f"{g:.2e}" for g in gaps))
     assert np.median(gaps) <= 1e-2
-    assert max(gaps) <= 1e-3  # measured 2e-7..5e-5 over 5 seeds
+    assert max(gaps) <= 2e-4  # measured 4.4e-6, 8.2e-6, 2.0e-5 (seeds 1, 0, 2)

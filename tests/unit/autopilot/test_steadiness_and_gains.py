@@ -218,24 +218,29 @@ def test_k0_alone_holds_trim_speed_only_and_its_integral_form_is_not_stabilizing
 @pytest.mark.parametrize("seed", range(10))
 def test_the_papers_protocol_from_k0_meets_the_learning_bars(seed):
     # The learning issue's bars for a first run from K0 at 5 deg (10 seeds): cost gap of the
-    # run's result (episode from K0, then one refinement) within 1e-3; measured 2e-13..4e-10
-    # with this preset (a tiny excitation over a long window: K0's slow loop lets the state
-    # wander, and the nonlinearity error grows with the excitation).
+    # run's result (episode from K0, then one refinement). K0 is far from the optimum (gap
+    # 683); measured after the run 5.4e-13..3.1e-11 over the 10 seeds with this preset (a
+    # tiny excitation over a long window: K0's slow loop lets the state wander, and the
+    # nonlinearity error grows with the excitation); the bar is 10x the worst.
     s = dataclasses.replace(_settings(IRL_FROM_K0=1, IRL_REFINE=1, IRL_WINDOW=41.6,
                                       EXC_RMS=1e-8), seed=seed)
     core = AutopilotCore(s)
     plant = PlantCore(PlantConfig())
     _fly(core, plant, s.steady_time_s + 1.0)
+    system = augment(*design_model(math.radians(5.0)).control_model)
+    Q, R = np.diag(s.q_diag), np.diag(s.r_diag)
     assert core.start_learning().accepted
     np.testing.assert_array_equal(core.gain_in_use(), core.K0)  # the first episode flies K0
+    gap_k0 = relative_cost_gap(system, core.gain_in_use(), Q, R)
+    assert gap_k0 > 100.0, gap_k0  # 683: the run starts far from the optimum
     for _ in range(400):
         _fly(core, plant, 1.0)
         if core.modes.mode is not AutopilotMode.LEARNING:
             break
     assert core.modes.mode is AutopilotMode.HOLD_LEARNED, core.events
-    system = augment(*design_model(math.radians(5.0)).control_model)
-    gap = relative_cost_gap(system, core.gain.K, np.diag(s.q_diag), np.diag(s.r_diag))
-    assert gap <= 1e-3
+    assert sum("applied" in e for e in core.events) == 2, core.events  # learned, then refined
+    gap = relative_cost_gap(system, core.gain.K, Q, R)
+    assert gap <= 3e-10, gap  # measured 5.4e-13..3.1e-11
 
 
 def test_a_gain_stored_before_the_altitude_was_kept_flies_unchanged(tmp_path):
@@ -264,25 +269,26 @@ def test_a_stored_learned_gain_is_flown_as_learned_and_speed_changes_are_allowed
 @pytest.mark.parametrize("scale", [1.0, 0.1])
 def test_on_typical_sensors_the_vehicle_flies_and_never_takes_a_worse_gain(scale):
     # Measured (learning/README.md, "Noisy sensors"): at typical noise and at 1/10 of it
-    # the learning starts and is rejected (the data do not determine the gain); whatever
-    # happens, the gain in use stays and the aircraft keeps flying.
+    # the learning starts and is rejected (the data do not determine the gain): with seed 4
+    # at both scales the noise makes the data's P_0 indefinite (min eigenvalue -393 and
+    # -373 of 4.8e3), so the solve says K0 (the gain flown) is not stabilizing. The gain
+    # in use (the factory gain) stays and the aircraft keeps flying.
     core = AutopilotCore(_settings())
     plant = PlantCore(PlantConfig(sensor_set="typical", sensor_scale=scale, seed=4))
     before = core.gain.K
     _fly(core, plant, 12.0)
     outcome = core.start_learning()
+    assert outcome.accepted, outcome.reason
     _fly(core, plant, 40.0)
     assert plant.resets_on_divergence == 0
     assert abs(plant.sim.x[0] - 68.0) * 0.3048 < 0.5
-    assert core.modes.mode is not AutopilotMode.LEARNING
-    if outcome.accepted and core.gain_source == GAIN_LEARNED:  # applied: must be better
-        system = augment(*design_model(math.radians(5.0)).control_model)
-        s = core.s
-        Q, R = np.diag(s.q_diag), np.diag(s.r_diag)
-        assert relative_cost_gap(system, core.gain.K, Q, R) <= relative_cost_gap(
-            system, before, Q, R)
-    else:
-        np.testing.assert_array_equal(core.gain.K, before)
+    assert core.modes.mode is AutopilotMode.HOLD
+    r = core.last_result
+    assert r is not None and not r.accepted and r.reason_code == "k0_not_stabilizing", r
+    assert r.reason.startswith("the data show K0 is not stabilizing: P_0 is not positive "
+                               "semidefinite"), r.reason
+    assert core.gain_source == GAIN_FACTORY
+    np.testing.assert_array_equal(core.gain.K, before)
 
 
 def test_an_excitation_that_moves_the_dihedral_too_far_is_stopped_and_changes_nothing():
