@@ -41,7 +41,10 @@ class ParamType(enum.IntEnum):
 
 
 class LearningStatus(enum.IntEnum):
-    """Value of the read-only ``IRL_STATUS`` parameter (mirrors vehicle.LearningPhase)."""
+    """Where a learning run is, as ground stations see it: the value of the read-only
+    ``IRL_STATUS`` parameter and of ``VehicleSnapshot.learning_phase``; APPLIED / REJECTED /
+    IDLE end a run. The run spans its stages (between two it is WAITING_STEADY again), unlike
+    ``hfa_bus.LearningPhase``, one episode's phase on the bus."""
 
     IDLE = 0
     WAITING_STEADY = 1
@@ -49,6 +52,12 @@ class LearningStatus(enum.IntEnum):
     SOLVING = 3
     APPLIED = 4
     REJECTED = 5
+
+    @property
+    def active(self) -> bool:
+        """The run is going on (a learn command's final ack waits for the end)."""
+        return self in (LearningStatus.WAITING_STEADY, LearningStatus.EXCITING,
+                        LearningStatus.SOLVING)
 
 
 @dataclass(frozen=True)

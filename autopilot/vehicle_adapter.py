@@ -13,22 +13,28 @@ import math
 
 import numpy as np
 
+from autopilot.gains import state_feedback_view
 from autopilot.mavlink.vehicle import (
     ControlSurfaces,
-    LearningPhase,
     Mode,
     Outcome,
     VehicleSnapshot,
 )
-from autopilot.parameters import N_AUG_STATES, N_INPUTS, ParameterStore, gain_name
+from autopilot.parameters import (
+    N_AUG_STATES,
+    N_INPUTS,
+    LearningStatus,
+    ParameterStore,
+    gain_name,
+)
 from autopilot.service import AutopilotService
 from hfa_bus import AutopilotMode
 from hfa_bus import LearningPhase as BusPhase
 from hfa_bus.units import FT_TO_M, M_TO_FT
 
-_PHASE = {BusPhase.IDLE: LearningPhase.IDLE, BusPhase.STEADY_CHECK: LearningPhase.WAITING_STEADY,
-          BusPhase.EXCITATION: LearningPhase.EXCITING, BusPhase.SOLVING: LearningPhase.SOLVING,
-          BusPhase.APPLIED: LearningPhase.APPLIED, BusPhase.REJECTED: LearningPhase.REJECTED}
+_PHASE = {BusPhase.IDLE: LearningStatus.IDLE, BusPhase.STEADY_CHECK: LearningStatus.WAITING_STEADY,
+          BusPhase.EXCITATION: LearningStatus.EXCITING, BusPhase.SOLVING: LearningStatus.SOLVING,
+          BusPhase.APPLIED: LearningStatus.APPLIED, BusPhase.REJECTED: LearningStatus.REJECTED}
 MAX_THRUST_LBF = 2000.0
 
 
@@ -37,7 +43,7 @@ def _wrap(angle_rad: float) -> float:
     return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def _run_phase(core) -> LearningPhase:
+def _run_phase(core) -> LearningStatus:
     """The phase of the learning RUN (stages included) as the endpoint expects it.
 
     Between stages the episode has ended but the run goes on: shown as WAITING_STEADY
@@ -45,14 +51,14 @@ def _run_phase(core) -> LearningPhase:
     """
     ep = core.episode
     if ep is None:
-        return LearningPhase.IDLE
+        return LearningStatus.IDLE
     if core.modes.mode is AutopilotMode.LEARNING:
         if ep.phase in (BusPhase.APPLIED, BusPhase.REJECTED):
-            return LearningPhase.WAITING_STEADY
+            return LearningStatus.WAITING_STEADY
         return _PHASE[ep.phase]
     if core.run_applied:
-        return LearningPhase.APPLIED
-    return _PHASE[ep.phase] if ep.phase is not BusPhase.EXCITATION else LearningPhase.REJECTED
+        return LearningStatus.APPLIED
+    return _PHASE[ep.phase] if ep.phase is not BusPhase.EXCITATION else LearningStatus.REJECTED
 
 
 class AutopilotVehicle:
@@ -151,12 +157,12 @@ class AutopilotVehicle:
             core = self.service.core
             phase = _run_phase(core)
             result = core.last_result
-            K = core.s.state_feedback_view(core.gain.K) if core.modes.has_learned_gain else None
+            K = state_feedback_view(core.s, core.gain.K) if core.modes.has_learned_gain else None
         key = (phase, id(result), core.gain_updates)
         if key == self._published:
             return
         self._published = key
-        values: dict[str, float] = {"IRL_STATUS": int(phase.status)}
+        values: dict[str, float] = {"IRL_STATUS": int(phase)}
         if result is not None:
             values["IRL_ITERS"] = int(result.iterations)
             if math.isfinite(result.residual):

@@ -4,7 +4,9 @@ Layout (one module per concern; everything but ``server`` and ``demo`` is pure):
 
     vehicle.py          VehicleSnapshot / VehicleControl / Outcome: the interface to the core;
                         FakeVehicle and ThreadSafeVehicle
-    endpoint.py         MavlinkEndpoint: bytes in (link, peer, now_s) -> Outgoing frames
+    endpoint.py         MavlinkEndpoint: bytes in (link, peer, now_s) -> Outgoing frames;
+                        dispatches to the handler modules' HANDLERS tables
+    context.py          Request / Peer / HandlerContext: what a handler gets (no endpoint import)
     commands.py         COMMAND_LONG/INT handlers, acks, dedup, the long-running learn
     params_protocol.py  PARAM_* over autopilot.parameters.ParameterStore (C-cast encoding)
     streams.py          stream definitions and the per-link schedule
@@ -32,8 +34,9 @@ Integration (how the autopilot service plugs in)
    Outcome is ``Outcome.ok()``, ``Outcome.denied(reason)`` or ``Outcome.busy(reason)``
    (-> MAV_RESULT_ACCEPTED / DENIED / TEMPORARILY_REJECTED; the reason goes out as STATUSTEXT,
    whole: past 50 bytes in MAVLink 2 chunks, ``telemetry.statustexts``).
-   A learning run ends when ``learning_phase`` leaves WAITING_STEADY/EXCITING/SOLVING: APPLIED
-   gives the MAV_CMD_USER_1 requester ACCEPTED, REJECTED or IDLE gives FAILED.
+   A learning run ends when ``learning_phase`` (a ``LearningStatus``, also ``IRL_STATUS``'s
+   value) leaves WAITING_STEADY/EXCITING/SOLVING: APPLIED gives the MAV_CMD_USER_1 requester
+   ACCEPTED, REJECTED or IDLE gives FAILED.
    If the core has no lock of its own, wrap it: ``ThreadSafeVehicle(core)``.
 
 2. Build the parameters once, on the state directory, and write the learning results into them
@@ -69,7 +72,6 @@ from autopilot.mavlink.telemetry import Origin
 from autopilot.mavlink.vehicle import (
     ControlSurfaces,
     FakeVehicle,
-    LearningPhase,
     Mode,
     Outcome,
     Result,
@@ -77,9 +79,10 @@ from autopilot.mavlink.vehicle import (
     VehicleControl,
     VehicleSnapshot,
 )
+from autopilot.parameters import LearningStatus
 
 __all__ = [
-    "ControlSurfaces", "EndpointConfig", "FakeVehicle", "LearningPhase", "LinkPlan",
+    "ControlSurfaces", "EndpointConfig", "FakeVehicle", "LearningStatus", "LinkPlan",
     "MavlinkEndpoint", "MavlinkServer", "Mode", "Origin", "Outcome", "Outgoing", "Result",
     "ThreadSafeVehicle", "VehicleControl", "VehicleSnapshot", "load_key",
 ]

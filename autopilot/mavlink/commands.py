@@ -21,6 +21,7 @@ from autopilot.mavlink.codec import mavlink
 from autopilot.mavlink.context import Handler, HandlerContext, Request
 from autopilot.mavlink.personality import autopilot_version
 from autopilot.mavlink.vehicle import Outcome, Result
+from autopilot.parameters import LearningStatus
 
 DEDUP_WINDOW_S = 1.5
 PROGRESS_PERIOD_S = 0.5
@@ -274,7 +275,7 @@ class CommandProcessor:
         done = snap.learning_episode >= job.target_episode and not snap.learning_phase.active
         if done or now_s - job.started_s > LEARN_TIMEOUT_S:
             self.job = None
-            ok = done and snap.learning_phase.name == "APPLIED"
+            ok = done and snap.learning_phase is LearningStatus.APPLIED
             ctx.ack(job.req, job.cmd.command,
                    mavlink.MAV_RESULT_ACCEPTED if ok else mavlink.MAV_RESULT_FAILED,
                    100 if ok else 0)

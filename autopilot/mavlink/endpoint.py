@@ -29,7 +29,6 @@ from autopilot.mavlink.vehicle import VehicleControl, VehicleSnapshot
 from autopilot.parameters import ParameterStore
 
 MAV_COMP_ID_ALL = 0
-_COMMANDS = ("COMMAND_LONG", "COMMAND_INT")
 # STATUSTEXT budget: a flood of bad commands must not become a flood of texts on every link.
 STATUSTEXT_PER_S = 10.0
 STATUSTEXT_BURST = 30.0
@@ -37,6 +36,7 @@ STATUSTEXT_BURST = 30.0
 HANDLERS: dict[str, Handler] = merge_handlers(commands.HANDLERS, params_protocol.HANDLERS,
                                               services.HANDLERS)
 """Every message we answer, by name; the handler modules' tables, none registered twice."""
+_COMMANDS = frozenset(commands.HANDLERS)  # refused or failed, these are answered with an ack
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,8 @@ from __future__ import annotations
 import math
 
 from autopilot.mavlink.codec import mavlink
-from autopilot.mavlink.vehicle import LearningPhase, VehicleSnapshot
+from autopilot.mavlink.vehicle import VehicleSnapshot
+from autopilot.parameters import LearningStatus
 
 INFO = mavlink.MAV_SEVERITY_INFO
 NOTICE = mavlink.MAV_SEVERITY_NOTICE
@@ -13,12 +14,12 @@ WARNING = mavlink.MAV_SEVERITY_WARNING
 CRITICAL = mavlink.MAV_SEVERITY_CRITICAL
 
 _PHASE_TEXT = {
-    LearningPhase.IDLE: "Learning idle",
-    LearningPhase.WAITING_STEADY: "Learning: waiting for steady flight",
-    LearningPhase.EXCITING: "Learning: exciting and recording",
-    LearningPhase.SOLVING: "Learning: solving",
-    LearningPhase.APPLIED: "Learning done: gain applied",
-    LearningPhase.REJECTED: "Learning done: gain rejected",
+    LearningStatus.IDLE: "Learning idle",
+    LearningStatus.WAITING_STEADY: "Learning: waiting for steady flight",
+    LearningStatus.EXCITING: "Learning: exciting and recording",
+    LearningStatus.SOLVING: "Learning: solving",
+    LearningStatus.APPLIED: "Learning done: gain applied",
+    LearningStatus.REJECTED: "Learning done: gain rejected",
 }
 
 
@@ -39,9 +40,9 @@ def changes(prev: VehicleSnapshot | None, cur: VehicleSnapshot) -> list[tuple[in
     if math.isfinite(sp) and (not math.isfinite(psp) or abs(sp - psp) > 1e-6):
         out.append((INFO, f"Airspeed setpoint {sp:.2f} m/s"))
     if cur.learning_phase != prev.learning_phase:
-        sev = WARNING if cur.learning_phase is LearningPhase.REJECTED else NOTICE
+        sev = WARNING if cur.learning_phase is LearningStatus.REJECTED else NOTICE
         out.append((sev, _PHASE_TEXT[cur.learning_phase]))
     if cur.learning_result_text and cur.learning_result_text != prev.learning_result_text:
-        sev = WARNING if cur.learning_phase is LearningPhase.REJECTED else NOTICE
+        sev = WARNING if cur.learning_phase is LearningStatus.REJECTED else NOTICE
         out.append((sev, cur.learning_result_text))
     return out

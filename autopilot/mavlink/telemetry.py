@@ -198,7 +198,7 @@ assert all(len(n) <= NAMED_VALUE_MAX_CHARS for n, _ in NAMED_VALUES)
 def named_values(ctx: TelemetryContext) -> list[mavlink.MAVLink_message]:
     s = ctx.snap
     values = (s.airspeed_setpoint_m_s, s.tracking_error_m_s, s.learning_progress,
-              float(s.learning_phase.status), 1.0 if s.learned_gain_present else 0.0)
+              float(s.learning_phase), 1.0 if s.learned_gain_present else 0.0)
     return [mavlink.MAVLink_named_value_float_message(_boot_ms(s), name.encode(), float(v))
             for (name, _), v in zip(NAMED_VALUES, values, strict=True)]
 

@@ -39,26 +39,6 @@ class Mode(enum.Enum):
     AUTOTUNE = "autotune"
 
 
-class LearningPhase(enum.Enum):
-    """Where a learning run is; APPLIED / REJECTED / IDLE end a run."""
-
-    IDLE = "idle"
-    WAITING_STEADY = "waiting-steady"
-    EXCITING = "exciting"
-    SOLVING = "solving"
-    APPLIED = "applied"
-    REJECTED = "rejected"
-
-    @property
-    def active(self) -> bool:
-        return self in (LearningPhase.WAITING_STEADY, LearningPhase.EXCITING,
-                        LearningPhase.SOLVING)
-
-    @property
-    def status(self) -> LearningStatus:
-        return LearningStatus[self.name]
-
-
 @dataclass(frozen=True)
 class ControlSurfaces:
     """Control-surface deflections (rad) and total thrust fraction."""
@@ -96,7 +76,7 @@ class VehicleSnapshot:
     mode: Mode = Mode.GUIDED
     plant_connected: bool = True
     failsafe: bool = False
-    learning_phase: LearningPhase = LearningPhase.IDLE
+    learning_phase: LearningStatus = LearningStatus.IDLE
     learning_progress: float = 0.0
     learning_episode: int = 0
     learning_result_text: str = ""
@@ -151,8 +131,8 @@ class ThreadSafeVehicle:
 
 
 # Fake learning schedule: seconds spent in each active phase.
-FAKE_PHASE_S = ((LearningPhase.WAITING_STEADY, 0.5), (LearningPhase.EXCITING, 2.0),
-                (LearningPhase.SOLVING, 0.5))
+FAKE_PHASE_S = ((LearningStatus.WAITING_STEADY, 0.5), (LearningStatus.EXCITING, 2.0),
+                (LearningStatus.SOLVING, 0.5))
 FAKE_GAIN = tuple(tuple(0.01 * (i + 1) * (j + 1) for j in range(N_AUG_STATES))
                   for i in range(N_INPUTS))
 
@@ -227,7 +207,7 @@ class FakeVehicle:
         if not self._s.learning_phase.active:
             return Outcome.ok("not learning")
         self._s = replace(self._s, mode=self._mode_before_learning,
-                          learning_phase=LearningPhase.IDLE, learning_progress=0.0,
+                          learning_phase=LearningStatus.IDLE, learning_progress=0.0,
                           learning_result_text="learning stopped")
         self._write_status()
         return Outcome.ok()
@@ -269,7 +249,7 @@ class FakeVehicle:
         applied = self.learning_outcome is Result.ACCEPTED
         self._s = replace(
             self._s,
-            learning_phase=LearningPhase.APPLIED if applied else LearningPhase.REJECTED,
+            learning_phase=LearningStatus.APPLIED if applied else LearningStatus.REJECTED,
             learning_progress=1.0, mode=self._mode_before_learning,
             learned_gain_present=self._s.learned_gain_present or applied,
             learning_result_text="gain applied, 6 iterations" if applied
@@ -279,7 +259,7 @@ class FakeVehicle:
     def _write_status(self, gain=None) -> None:
         if self.params is None:
             return
-        values: dict[str, float] = {"IRL_STATUS": int(self._s.learning_phase.status)}
+        values: dict[str, float] = {"IRL_STATUS": int(self._s.learning_phase)}
         if gain is not None:
             values.update({gain_name(i, j): gain[i][j] for i in range(N_INPUTS)
                            for j in range(N_AUG_STATES)})

@@ -6,7 +6,8 @@ import pytest
 
 from autopilot.mavlink.codec import mavlink
 from autopilot.mavlink.commands import DEDUP_WINDOW_S
-from autopilot.mavlink.vehicle import LearningPhase, Mode
+from autopilot.mavlink.vehicle import Mode
+from autopilot.parameters import LearningStatus
 
 from .conftest import acks, of_type
 
@@ -119,7 +120,7 @@ def test_autotune_enable_is_acked_at_once_and_starts_learning(world):
     assert _result(msgs, mavlink.MAV_CMD_DO_AUTOTUNE_ENABLE) == mavlink.MAV_RESULT_ACCEPTED
     assert world.vehicle.snapshot().learning_phase.active
     world.gcs.command(mavlink.MAV_CMD_DO_AUTOTUNE_ENABLE, 0, now_s=3.0)
-    assert world.vehicle.snapshot().learning_phase is LearningPhase.IDLE
+    assert world.vehicle.snapshot().learning_phase is LearningStatus.IDLE
 
 
 def test_long_running_learn_reports_progress_and_one_final_ack(world):

@@ -4,13 +4,12 @@ import pytest
 
 from autopilot.mavlink.vehicle import (
     FakeVehicle,
-    LearningPhase,
     Mode,
     Result,
     ThreadSafeVehicle,
     VehicleControl,
 )
-from autopilot.parameters import ParameterStore, gain_name
+from autopilot.parameters import LearningStatus, ParameterStore, gain_name
 
 
 def test_fake_satisfies_the_protocol():
@@ -49,8 +48,8 @@ def test_learning_runs_through_phases_and_writes_the_gain():
         v.step(0.01)
         if not phases or phases[-1] is not v.snapshot().learning_phase:
             phases.append(v.snapshot().learning_phase)
-    assert phases == [LearningPhase.WAITING_STEADY, LearningPhase.EXCITING,
-                      LearningPhase.SOLVING, LearningPhase.APPLIED]
+    assert phases == [LearningStatus.WAITING_STEADY, LearningStatus.EXCITING,
+                      LearningStatus.SOLVING, LearningStatus.APPLIED]
     s = v.snapshot()
     assert s.learned_gain_present and s.learning_progress == 1.0 and s.mode is Mode.GUIDED
     assert p.get("IRL_STATUS") == 4 and p.get("IRL_K_VALID") == 1
@@ -64,7 +63,7 @@ def test_stop_learning_returns_to_the_previous_mode():
     v.step(1.0)
     assert v.stop_learning().accepted
     assert v.snapshot().mode is Mode.MANUAL
-    assert v.snapshot().learning_phase is LearningPhase.IDLE
+    assert v.snapshot().learning_phase is LearningStatus.IDLE
 
 
 def test_learning_without_plant_is_temporarily_rejected():
