@@ -29,6 +29,9 @@ theme:
         icon: material/brightness-4
         name: Light mode
 
+extra_css:
+  - stylesheets/extra.css
+
 hooks:
   - docs/hooks/reference_pages.py
 
