@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from autopilot.boundary import LEARNER_STATE_IDX
-from autopilot.core import A2_ORDER, FILTER_REALIZATION, N_STATES, ControlSettings
 from autopilot.learning.algorithm2 import ParameterizationFilters, parameterization_matrices
 from autopilot.learning.augmented import augment, lqr_pi
+from autopilot.settings import A2_ORDER, FILTER_REALIZATION, N_STATES, ControlSettings
 
 H_INDEX = LEARNER_STATE_IDX.index(2)
 """Position of h' in z (Algorithm 1)."""

@@ -26,9 +26,8 @@ from autopilot.boundary import (
     command_payload,
     measurement_from_view,
 )
-from autopilot.core import AutopilotCore, worse_than_in_use
+from autopilot.core import AutopilotCore
 from autopilot.learning.antithetic import AntitheticData
-from autopilot.learning.confidence import DEFAULT_MAX_DISAGREEMENT, solve_with_confidence
 from autopilot.outcome import Outcome
 from autopilot.state_store import StateStore, StateStoreError
 from hfa_bus import (
@@ -79,13 +78,6 @@ def jsonable(obj):
     if isinstance(obj, np.integer):
         return int(obj)
     return obj
-
-
-def _timed_solve(data, Q, R, K0, max_disagreement: float = DEFAULT_MAX_DISAGREEMENT):
-    """The learning solve with its confidence check (worker) and its wall time in s."""
-    t0 = time.perf_counter()
-    result = solve_with_confidence(data, Q, R, K0, max_disagreement=max_disagreement)
-    return result, time.perf_counter() - t0
 
 
 def _data_record(data) -> dict | None:
@@ -167,11 +159,13 @@ class AutopilotService:
                                                     self._on_plant_status)
         self._sim_requests = 0
         self.solver = solver
-        self._saves: list = []
-        self._pending_result = None
         """A ``SolverProcess`` (``python -m autopilot``): solves and the episode record in
         a process of their own, so that they never hold the control path's interpreter
         lock. None (tests): a worker thread here."""
+        self._saves: list = []
+        """The solver process's saves of the records of ``_pending_result``."""
+        self._pending_result = None
+        """A verdict waiting for its records to be saved before the core takes it."""
         self._pool = (ThreadPoolExecutor(max_workers=1, thread_name_prefix="irl-solve")
                       if solver is None else None)
         self._future: Future | None = None
@@ -199,10 +193,6 @@ class AutopilotService:
             with self.lock:
                 self.core.sensors_lost()
             self.emit("plant lost (liveliness): failsafe")
-
-    @property
-    def plant_alive(self) -> bool:
-        return self._plant_alive
 
     def _on_plant_status(self, msg: PlantStatus) -> None:
         self.plant_status = msg
@@ -406,12 +396,9 @@ class AutopilotService:
         if self._future is None:
             with self.lock:
                 job = self.core.pending_solve()
-                limit = self.core.s.max_disagreement
             if job is not None:  # handed over outside the lock: a few MB to copy
-                args = (*job, limit)
-                self._future = (self._pool.submit(_timed_solve, *args)
-                                if self.solver is None else
-                                self.solver.submit("solve", *args))
+                self._future = (self._pool.submit(job.timed) if self.solver is None else
+                                self.solver.submit("solve", job))
             return
         with self.lock:
             if not self._future.done():
@@ -421,9 +408,7 @@ class AutopilotService:
                 result, self.last_solve_s = fut.result()
             except Exception as exc:  # the solver must not take the autopilot down
                 log.exception("learning solver failed")
-                self.core.episode.abort(f"solver error: {exc}")
-                self.core.modes.learning_finished(applied=False)
-                self.emit(f"learning rejected: solver error: {exc}")
+                self.core.abort_learning(f"solver error: {exc}")
                 return
             data = self.core.episode.data() if self.core.episode is not None else None
             if self.solver is None:
@@ -431,11 +416,11 @@ class AutopilotService:
                 return
             # Records first, in the worker, then the verdict: a ground station acked "done"
             # reads last_episode.json and learned_gain.json as they are after this run.
-            verdict = worse_than_in_use(result)
+            verdict = self.core.judge(result)
             records = [(EPISODE_RECORD, self._episode_record(verdict, data, verdict.accepted))]
             if verdict.accepted:
                 records.append((GAIN_RECORD, self._gain_record(verdict)))
-            self._pending_result = result
+            self._pending_result = verdict
         self._saves = [self.solver.submit("save", *r) for r in records]  # outside the lock
 
     def _service_saves(self) -> None:
@@ -525,7 +510,7 @@ class AutopilotService:
 
     def _drain_events(self) -> None:
         with self.lock:
-            events, self.core.events = self.core.events, []
+            events = self.core.drain_events()
         for e in events:
             self.emit(e)
 

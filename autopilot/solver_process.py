@@ -32,7 +32,6 @@ import socket
 import subprocess
 import sys
 import threading
-import time
 from concurrent.futures import Future
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -44,7 +43,6 @@ log = logging.getLogger("autopilot.solver_process")
 
 def _worker(conn, state_dir: str) -> None:
     """The worker's loop: ``(job_id, kind, args)`` in, ``(job_id, ok, value)`` out."""
-    from autopilot.learning.confidence import solve_with_confidence
     from autopilot.service import jsonable
     from autopilot.state_store import StateStore
 
@@ -58,12 +56,9 @@ def _worker(conn, state_dir: str) -> None:
             return
         job_id, kind, args = msg
         try:
-            if kind == "solve":
-                data, Q, R, K0, max_disagreement = args
-                t0 = time.perf_counter()
-                result = solve_with_confidence(data, Q, R, K0,
-                                               max_disagreement=max_disagreement)
-                value = (result, time.perf_counter() - t0)
+            if kind == "solve":  # a methods.SolveJob: the method's solve, named by reference
+                (job,) = args
+                value = job.timed()
             elif kind == "save":
                 name, record = args
                 store.save(name, jsonable(record))

@@ -27,9 +27,9 @@ from autopilot.baseline import (
     load_design_model,
     with_model,
 )
-from autopilot.core import ControlSettings
+from autopilot.gains import start_gain
 from autopilot.parameters import N_AUG_STATES, N_INPUTS, ParameterStore, gain_name
-from autopilot.settings import control_settings
+from autopilot.settings import ControlSettings, control_settings
 from hfa_harness.system import Gcs, Observer, wait_for
 from plant_sim.linearize import design_model
 
@@ -82,7 +82,7 @@ class Judge:
         """The gain a fresh autopilot of this algorithm flies (its packaged 5 deg model's
         factory gain), computed once."""
         if self._start is None:
-            self._start = with_model(self.settings, load_design_model()).start_gain()[0]
+            self._start = start_gain(with_model(self.settings, load_design_model()))[0]
         return self._start
 
 

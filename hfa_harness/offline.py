@@ -1,15 +1,14 @@
 """The autopilot's core and the plant's core in one loop, without the bus (tests, ladders).
 
 The services' own code, stepped in lockstep: the same data as through zenoh, hundreds of
-times faster than real time. A learning job is solved on the spot, with the confidence
-check the autopilot service applies.
+times faster than real time. A learning job is solved on the spot, as the solver process
+would (``SolveJob.run``).
 """
 
 from __future__ import annotations
 
 from autopilot.boundary import burst_from_message, command_message, measurement_from_sensors
 from autopilot.core import AutopilotCore
-from autopilot.learning.confidence import solve_with_confidence
 from plant_sim.core import PlantCore
 
 
@@ -27,8 +26,7 @@ def step(core: AutopilotCore, plant: PlantCore) -> None:
     advance(core, plant)
     job = core.pending_solve()
     if job is not None:
-        core.finish_learning(solve_with_confidence(
-            *job, max_disagreement=core.s.max_disagreement))
+        core.finish_learning(job.run())
 
 
 def fly(core: AutopilotCore, plant: PlantCore, seconds: float, on_step=None) -> None:

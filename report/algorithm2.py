@@ -17,13 +17,13 @@ from pathlib import Path
 import numpy as np
 
 from autopilot.baseline import load_design_model, m_bar
-from autopilot.core import FILTER_REALIZATION
 from autopilot.learning.algorithm2 import (
     ParameterizationFilters,
     output_feedback_cost,
     parameterization_matrices,
 )
 from autopilot.learning.augmented import augment, lqr_pi
+from autopilot.settings import FILTER_REALIZATION
 from hfa_bus import AutopilotMode
 from hfa_bus.units import M_TO_FT
 from hfa_harness.system import Gcs, Observer, flying_system, wait_for
@@ -239,7 +239,8 @@ def algorithm2_sections(tmp: Path, out: Path, plt, instance: int, Q, R, n_repeat
               f"parameterization transient to decay (error {cold_err[np.searchsorted(tt, 2.0)]:.2f}"
               f" ft/s 1 s after its start, {np.nanmax(cold_err[settled]):.2e} ft/s from 7.5 s "
               "after it). That transient is why the paper's protocol, which learns from t = 0 "
-              "with cold filters, fails (irl-notes section 3); the autopilot's filters run on "
+              "with cold filters, fails (docs/theory/irl.md section 3); the autopilot's "
+              "filters run on "
               "the rates and start at rest.", "",
               "![tracking](fig18_algorithm2_tracking.png)", "",
               "| gain (Algorithm 2) | settles to 0.1 ft/s | integral of abs(e) (ft s) |",

@@ -45,6 +45,7 @@ import numpy as np  # noqa: E402
 import scipy.linalg as sla  # noqa: E402
 
 from autopilot.baseline import cost_gap, load_design_model, with_model  # noqa: E402
+from autopilot.gains import start_gain  # noqa: E402
 from autopilot.learning.antithetic import DYNAMIC_ROWS, draw_models  # noqa: E402
 from autopilot.learning.augmented import augment, lqr_pi  # noqa: E402
 from autopilot.learning.excitation import sum_of_sines  # noqa: E402
@@ -158,7 +159,7 @@ def bound(scale: float, rms: float, window_s: float, seed: int = 0, draws: int =
     values = ParameterStore().values()
     settings = with_model(control_settings(values), model)
     c = model.control
-    K = settings.start_gain()[0]
+    K = start_gain(settings)[0]
     h = DEFAULT_PHYSICS_STEP_S
     t = np.arange(int(round(window_s / h))) * h
     m = c.B.shape[1]

@@ -35,12 +35,12 @@ import numpy as np  # noqa: E402
 import scipy.linalg as sla  # noqa: E402
 
 from autopilot.baseline import cost_gap, load_design_model, with_model  # noqa: E402
-from autopilot.core import SVF_DEFAULT_RAD_S  # noqa: E402
 from autopilot.learning import algorithm1  # noqa: E402
 from autopilot.learning.augmented import AugmentedSystem, augment, lqr_pi  # noqa: E402
 from autopilot.learning.panels import PanelAccumulator  # noqa: E402
 from autopilot.parameters import ParameterStore  # noqa: E402
 from autopilot.settings import control_settings  # noqa: E402
+from autopilot.z_sources import SVF_DEFAULT_RAD_S  # noqa: E402
 from hfa_bus import AutopilotMode, PlantModel  # noqa: E402
 from hfa_harness import offline  # noqa: E402
 from studies import noise_ladder  # noqa: E402

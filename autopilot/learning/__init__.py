@@ -17,19 +17,19 @@ What a caller (the autopilot service) does
    [V, alpha, theta, q, eta, eta_dot] and ``e = V - V_cmd``; Algorithm 1) or
    ``z = filters.z_bar(e)`` (19 numbers; Algorithm 2), and ``v`` the actuator rates of
    [delta_ao, delta_ec] (rad/s): the MEASURED rates when available, else the applied rate
-   from :class:`autopilot.controller.VelocityFormController`. The controller meanwhile applies
-   ``v = -K0 z + exc(t)``. ``add`` returns True when an interval closed; ``acc.full`` says the
+   of the velocity-form law (:func:`autopilot.controller.integrate_rate`), which meanwhile
+   flies ``v = -K0 z + exc(t)``. ``add`` returns True when an interval closed; ``acc.full`` says the
    window is complete. Non-finite samples and timing gaps drop the interval in progress.
 4. Off the control path: ``result = learn_state_feedback(acc.data(), Q, R, K0)`` (or
    ``learn_output_feedback(acc.data(), Q_bar, R, K_bar0)``): a :class:`LearningResult` with
    ``accepted``, ``reason`` / ``reason_code`` (see :mod:`.checks`), ``K``, ``P``,
    ``iterations``, ``K_history`` / ``P_history``, ``rank`` / ``n_unknowns``,
    ``condition_number``, ``residual``.
-5. ``holder.offer(result)`` changes the gain only when accepted; then
-   ``controller.set_gain(holder.K)``. Reason codes (:mod:`.checks`): ``k0_not_admissible``
-   (e.g. K0 = 0), ``non_finite``, ``not_enough_data``, ``rank_deficient`` (e.g. the same
-   excitation on both inputs: rank 35 of 42), ``k0_not_stabilizing`` (the data say so),
-   ``p_not_psd``, ``not_converged``.
+5. ``holder.offer(result)`` changes the gain only when accepted (the autopilot's gain book,
+   ``autopilot.gains``, does it after its own checks). Reason codes (:mod:`.checks`):
+   ``k0_not_admissible`` (e.g. K0 = 0), ``non_finite``, ``not_enough_data``,
+   ``rank_deficient`` (e.g. the same excitation on both inputs: rank 35 of 42),
+   ``k0_not_stabilizing`` (the data say so), ``p_not_psd``, ``not_converged``.
 
 Costs of a solve on this machine (``bench/bench_learning.py``): Algorithm 1 (N = 200) about
 1.3 ms, Algorithm 2 (N = 400, 228 unknowns) about 13 ms; run them off the control path.

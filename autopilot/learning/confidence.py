@@ -25,7 +25,6 @@ import numpy as np
 
 from .accumulator import IrlData
 from .algorithm1 import solve_policy_iteration
-from .antithetic import AntitheticData, solve_antithetic
 from .results import LearningResult
 
 NOT_SUPPORTED = "not_supported"
@@ -43,13 +42,8 @@ def solve_with_confidence(data: IrlData, Q, R, K0, *,
     """:func:`solve_policy_iteration` on the whole window, then on each half; an accepted
     result is rejected (reason code ``not_supported``) when the halves' gains differ by
     more than ``max_disagreement`` of its norm, or when a half cannot be solved at all.
-    ``max_disagreement <= 0`` skips the check.
-
-    An output-error run's data (``antithetic.AntitheticData``) are solved by
-    :func:`.antithetic.solve_antithetic`, whose confidence is the fit's covariance: one
-    entry point for the solver whichever method the run flew."""
-    if isinstance(data, AntitheticData):
-        return solve_antithetic(data, Q, R, K0)
+    ``max_disagreement <= 0`` skips the check. (An output-error run's confidence is its
+    fit's covariance: ``antithetic.solve_antithetic``.)"""
     result = solve_policy_iteration(data, Q, R, K0, **options)
     if not result.accepted or max_disagreement <= 0:
         return result

@@ -14,6 +14,7 @@ import pytest
 from autopilot.learning.augmented import lqr_pi
 from autopilot.learning.confidence import solve_with_confidence
 from autopilot.learning.presets import ALGORITHM1, default_weights
+from autopilot.methods import SolveJob
 from autopilot.solver_process import SolverProcess
 from autopilot.state_store import StateStore
 from hfa_harness.system import process_alive
@@ -35,7 +36,8 @@ def test_solves_saves_restarts_after_a_crash_and_closes(tmp_path):
         solver.start()
         pid = solver.submit("ping").result(30)
         assert pid == solver.pid and pid != os.getpid()
-        result, wall_s = solver.submit("solve", data, Q, R, K0, 0.05).result(60)
+        job = SolveJob(solve_with_confidence, data, Q, R, K0, {"max_disagreement": 0.05})
+        result, wall_s = solver.submit("solve", job).result(60)
         here = solve_with_confidence(data, Q, R, K0, max_disagreement=0.05)
         assert result.accepted == here.accepted and wall_s > 0
         np.testing.assert_allclose(result.K, here.K, rtol=1e-12, atol=0)

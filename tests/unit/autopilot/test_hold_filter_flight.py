@@ -32,7 +32,7 @@ def test_the_filter_stops_the_dihedral_wander_of_the_hold():
     derivatives, 0.41 (0.20 rms) through the filter; on seed 4, 0.88 (0.55) and 0.34 (0.19)."""
     raw, _ = _dihedral_from_trim_deg(0, 2)
     filtered, core = _dihedral_from_trim_deg(1, 2)
-    assert core._hold_est is not None and core._hold_est.running
+    assert core.z.hold_estimator is not None and core.z.hold_estimator.running
     rms = lambda d: float(np.sqrt(np.mean(d * d)))  # noqa: E731
     assert rms(filtered) < 0.5 * rms(raw), (rms(filtered), rms(raw))
     assert np.abs(filtered).max() < 0.5

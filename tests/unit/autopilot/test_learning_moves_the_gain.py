@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from autopilot.baseline import factory_gain, load_design_model, with_model
-from autopilot.core import GAIN_LEARNED, AutopilotCore
-from autopilot.learning.confidence import solve_with_confidence
+from autopilot.core import AutopilotCore
+from autopilot.gains import GAIN_LEARNED
 from autopilot.parameters import ParameterStore
 from autopilot.settings import control_settings
 from hfa_bus import AutopilotMode
@@ -51,7 +51,7 @@ def _learn(s, core, plant):
         offline.advance(core, plant)
         job = core.pending_solve()
         if job is not None:
-            results.append(solve_with_confidence(*job, max_disagreement=s.max_disagreement))
+            results.append(job.run())
             core.finish_learning(results[-1])
         if core.modes.mode is not AutopilotMode.LEARNING:
             break

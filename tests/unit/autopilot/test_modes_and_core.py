@@ -7,8 +7,9 @@ import math
 import numpy as np
 
 from autopilot.boundary import command_message, measurement_from_sensors
-from autopilot.core import AutopilotCore, ControlSettings
+from autopilot.core import AutopilotCore
 from autopilot.modes import ModeMachine
+from autopilot.settings import ControlSettings
 from hfa_bus import AutopilotMode, MeasurementMode
 from plant_sim.boundary import command_to_imperial, sensors_message
 from plant_sim.simulate import NonlinearPlant
@@ -44,7 +45,7 @@ def test_rejected_learning_returns_to_the_previous_mode_and_accepted_goes_to_lea
 def _make_steady(core):
     """A full steady window of samples at rest (what 10 s of steady flight gives)."""
     for _ in range(1001):
-        core._steadiness.add(np.zeros(len(core._steadiness.signals)), 0.01)
+        core.steady_guard.monitor.add(np.zeros(len(core.steady_guard.monitor.signals)), 0.01)
 
 
 def _fly(core, plant, steps):
@@ -158,7 +159,7 @@ def test_initial_gain_parameters_reach_the_core_and_learned_gain_outputs_do_not(
 
 
 def test_a_result_whose_data_say_it_is_worse_than_the_gain_in_use_is_not_applied():
-    from autopilot.core import worse_than_in_use
+    from autopilot.gains import worse_than_in_use
     from autopilot.learning.results import LearningResult
 
     def result(p_traces):

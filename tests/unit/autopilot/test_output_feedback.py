@@ -10,7 +10,7 @@ import pytest
 
 from autopilot.baseline import cost_gap, load_design_model, with_model
 from autopilot.boundary import burst_from_message, command_message, measurement_from_sensors
-from autopilot.core import FILTER_REALIZATION, AutopilotCore
+from autopilot.core import AutopilotCore
 from autopilot.learning.algorithm1 import solve_policy_iteration
 from autopilot.learning.algorithm2 import (
     ParameterizationFilters,
@@ -18,7 +18,7 @@ from autopilot.learning.algorithm2 import (
 )
 from autopilot.learning.quadrature import running_weights
 from autopilot.parameters import ParameterStore
-from autopilot.settings import control_settings
+from autopilot.settings import FILTER_REALIZATION, control_settings
 from hfa_bus import AutopilotMode, MeasurementMode
 from plant_sim.core import PlantConfig, PlantCore
 
@@ -81,7 +81,7 @@ def _fly_learning(seed: int):
             started = True
         job = core.pending_solve()
         if job is not None:
-            results.append(solve_policy_iteration(*job))
+            results.append(solve_policy_iteration(job.data, job.Q, job.R, job.K0))
             core.finish_learning(results[-1])
         if results and core.modes.mode is not AutopilotMode.LEARNING:
             break

@@ -11,7 +11,6 @@ from concurrent.futures import Future
 from autopilot.baseline import load_design_model, with_model
 from autopilot.boundary import burst_from_message, command_message, measurement_from_sensors
 from autopilot.core import AutopilotCore
-from autopilot.learning.confidence import solve_with_confidence
 from autopilot.parameters import ParameterStore
 from autopilot.service import AutopilotService
 from autopilot.settings import control_settings
@@ -32,8 +31,8 @@ class FakeSolver:
         fut: Future = Future()
         if kind == "solve":
             self.solves += 1
-            data, Q, R, K0, limit = args
-            fut.set_result((solve_with_confidence(data, Q, R, K0, max_disagreement=limit), 0.0))
+            (job,) = args
+            fut.set_result((job.run(), 0.0))
         else:
             self.saves.append((fut, args[0]))
         return fut

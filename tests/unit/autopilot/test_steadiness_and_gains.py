@@ -11,18 +11,13 @@ import numpy as np
 import pytest
 
 from autopilot.baseline import FACTORY_Q_DIAG, factory_gain, load_design_model, with_model
-from autopilot.core import (
-    EXCURSION_LOWPASS_S,
-    GAIN_FACTORY,
-    GAIN_K0,
-    GAIN_LEARNED,
-    AutopilotCore,
-    ControlSettings,
-)
+from autopilot.core import AutopilotCore
+from autopilot.gains import GAIN_FACTORY, GAIN_K0, GAIN_LEARNED, initial_gain
+from autopilot.guards import EXCURSION_LOWPASS_S
 from autopilot.learning.augmented import augment, is_stabilizing, relative_cost_gap
 from autopilot.parameters import ParameterStore
 from autopilot.service import load_learned_gain
-from autopilot.settings import control_settings
+from autopilot.settings import ControlSettings, control_settings
 from autopilot.state_store import StateStore
 from autopilot.steadiness import SteadinessMonitor, SteadySignal
 from hfa_bus import AutopilotMode
@@ -150,10 +145,10 @@ def test_the_excursion_stop_keeps_a_margin_for_the_readings_noise():
         core = AutopilotCore(_settings())
         plant = PlantCore(PlantConfig(sensor_set=sensors, sensor_scale=1.0, seed=4))
         _fly(core, plant, 20.0)
-        got = core._excursion_margin(1, h)
+        got = core.excursion.margin(1, h)
         assert got == pytest.approx(want, rel=0.1, abs=1e-6), (sensors, got, want)
         if sensors == "typical":  # the airspeed's: 0.1 m/s pitot
-            assert core._excursion_margin(0, h) * 0.3048 == pytest.approx(
+            assert core.excursion.margin(0, h) * 0.3048 == pytest.approx(
                 3.0 * 0.1 * math.sqrt(2 * a / (2 - a)), rel=0.15)
 
 
@@ -209,7 +204,7 @@ def test_k0_alone_holds_trim_speed_only_and_its_integral_form_is_not_stabilizing
     assert core.gain_source == GAIN_K0
     assert not core.set_setpoint(70.0).accepted
     system = augment(*design_model(math.radians(5.0)).control_model)
-    K0 = s.initial_gain()
+    K0 = initial_gain(s)
     assert is_stabilizing(system, K0)  # integral action plus climb-rate damping
     K0[1, 2] = 0.0
     assert not is_stabilizing(system, K0)  # integral action alone: altitude mode unstable

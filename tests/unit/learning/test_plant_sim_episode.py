@@ -1,7 +1,8 @@
 """Algorithm 1 through plant_sim's NonlinearPlant as the autopilot will drive it.
 
-1 kHz loop: the velocity-form controller's command is latched each 1 ms physics step and the
-actuator ramps to it over the step (``command_ramp_s``), so the actuator rate is a staircase.
+1 kHz loop: the velocity-form law's command (``autopilot.controller``) is latched each 1 ms
+physics step and the actuator ramps to it over the step (``command_ramp_s``), so the actuator
+rate is a staircase.
 Samples: ``z = [x_p'; e]`` from the plant's ``x_dot`` (an ideal IMU) and ``v`` = the mean of
 the measured actuator rates of the steps before and after the sample (the autopilot gets the
 later one a step later, so it delays its samples by one step). Absolute-coordinate RK4.
@@ -9,7 +10,7 @@ later one a step later, so it delays its samples by one step). Absolute-coordina
 
 import numpy as np
 
-from autopilot.controller import VelocityFormController
+from autopilot.controller import integrate_rate
 from autopilot.learning import (
     default_weights,
     learn_state_feedback,
@@ -33,9 +34,8 @@ def _episode(seed, settings):
     trim = trim_at(ETA_RAD)
     h = settings.sample_step_s
     plant = NonlinearPlant(trim.x, trim.u, physics_step_s=h, command_ramp_s=h)
-    ctrl = VelocityFormController(K0, [-0.2, -1.0], [0.2, 1.0])
-    ctrl.set_reference([trim.x[0]])
-    ctrl.start(np.asarray(trim.u)[[2, 3]])
+    lower, upper = np.array([-0.2, -1.0]), np.array([0.2, 1.0])
+    u_p = np.asarray(trim.u, float)[[2, 3]]
     exc = settings.excitation(2, seed)
     acc = settings.accumulator(7, 2)
     u_cmd = np.array(trim.u, float)
@@ -45,8 +45,8 @@ def _episode(seed, settings):
         t = k * h
         xd, x = plant.x_dot, plant.x
         z = np.append(xd[DESIGN_STATES], x[0] - trim.x[0])
-        out = ctrl.update(t, xd[DESIGN_STATES], x[0], h, excitation=exc(t))
-        u_cmd[[2, 3]] = out.command
+        u_p, _ = integrate_rate(u_p, -K0 @ z + exc(t), h, lower, upper)
+        u_cmd[[2, 3]] = u_p
         plant.set_command(u_cmd)
         plant.advance(h)
         rate_after = plant.u_rate[[2, 3]]
