@@ -50,6 +50,8 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--signing-key", default=env("HFA_SIGNING_KEY"),
                    help="key file: require MAVLink 2 signed commands")
     p.add_argument("--seed", type=int, default=0, help="excitation seed")
+    p.add_argument("--method-plugin", action="append", default=[], metavar="MODULE:ATTR",
+                   help="register a learning method (autopilot.methods; repeatable)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -110,7 +112,8 @@ def _serve(args, zconf, stops=None) -> int:
         app = build_autopilot(bus, args.vehicle, args.state_dir, model_path=args.model,
                               algorithm=args.algorithm, mavlink_plan=plan,
                               tlog_path=args.tlog, signing_key=key, seed=args.seed,
-                              solver_process=True)
+                              solver_process=True,
+                              method_plugins=tuple(args.method_plugin))
     except (ValueError, OSError) as exc:
         bus.close()
         print(f"python -m autopilot: error: {exc}", file=sys.stderr)

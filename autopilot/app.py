@@ -11,6 +11,7 @@ import threading
 from dataclasses import dataclass
 from pathlib import Path
 
+from autopilot import methods
 from autopilot.baseline import load_design_model, with_model
 from autopilot.core import AutopilotCore
 from autopilot.parameters import ParameterStore
@@ -41,13 +42,23 @@ def build_autopilot(bus: Bus, vehicle: str, state_dir: str | Path, *,
                     model_path: str | None = None, algorithm: int | None = None,
                     mavlink_plan=None, tlog_path: str | None = None,
                     signing_key: bytes | None = None, seed: int = 0,
-                    solver_process: bool = False) -> Autopilot:
+                    solver_process: bool = False,
+                    method_plugins: tuple[str, ...] = ()) -> Autopilot:
     """Parameters (persisted in ``state_dir``), core with the stored learned gain, service,
     and (if ``mavlink_plan`` is given) the MAVLink server, started. ``solver_process``:
     learning solves and records in a process of their own (``autopilot.solver_process``:
-    what the entry points use; tests on the in-memory bus keep them in a thread)."""
+    what the entry points use; tests on the in-memory bus keep them in a thread).
+    ``method_plugins``: learning methods to register (``package.module:attribute``, see
+    ``autopilot.methods``) besides the installed packages' entry points; ``IRL_METHOD``
+    admits their numbers. A plugin that cannot be loaded is a ValueError."""
+    try:
+        methods.load_entry_points()
+        for spec in method_plugins:
+            methods.load_plugin(spec)
+    except (ImportError, AttributeError, TypeError, ValueError) as exc:
+        raise ValueError(f"learning method plugin: {exc}") from exc
     store = StateStore(state_dir)
-    params = ParameterStore(store)
+    params = ParameterStore(store, methods.parameter_definitions())
     if params.load_error:
         log.warning("parameters: %s", params.load_error)
     if algorithm is not None:

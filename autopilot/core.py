@@ -191,7 +191,9 @@ class AutopilotCore:
         ok, why = self.steady()
         outcome = self.modes.request_learning(ok, why)
         if outcome.accepted:
-            self.run.start(self._dt, self._last_t or 0.0)
+            failed = self.run.start(self._dt, self._last_t or 0.0)
+            if failed is not None:
+                return Outcome.denied(failed)
             self._episode_started()
         return outcome
 
@@ -298,9 +300,8 @@ class AutopilotCore:
         # 2. the learning run: the next stage when due, this step's data, the excursion stop
         if self.run.maybe_next_stage(h, m.t_s):
             self._episode_started()
-        ep = self.run.episode
         if self.run.exciting:
-            self.run.method.record(ep, m, burst, zs, self._last)
+            self.run.record(m, burst, zs, self._last)
         exploring = self.run.exciting  # recording the window's last step ends the excitation
         smooth = self.excursion.observe(m, h, exploring)
         if exploring:
@@ -311,8 +312,10 @@ class AutopilotCore:
                 exploring = False
         # 3. the law
         v = -self.gain_in_use() @ zs.z
-        if exploring:
-            v = v + self.run.method.exploration(ep, m)
+        w = self.run.exploration(m) if exploring else None
+        if w is not None:
+            v = v + w
+        exploring = w is not None
         self._u[U_P], _ = integrate_rate(self._u[U_P], v, h, *self._limits)
         # 4. steadiness, and what the next step needs of this one
         self.steady_guard.add(self.steady_guard.signals(m, zs.Z[-1], e), h, exploring)

@@ -9,8 +9,11 @@ shares (``gains.judge``, once per result), and offers it to the gain book. A rej
 refinement ends the run keeping the gain of the last accepted stage.
 
 Every way a run ends early goes through :meth:`LearningRun.abort` (a stop request, an
-excursion, a solver error, lost sensors): the episode is aborted, K0 stops flying, no next
-stage is due, the mode machine is told, and the reason is said.
+excursion, a solver error, lost sensors, a method that raised): the episode is aborted, K0
+stops flying, no next stage is due, the mode machine is told, and the reason is said. The
+method is called through :meth:`record`, :meth:`exploration` and :meth:`pending_job`, which
+turn a method's exception into such an end (the control loop never throws; a user's method
+may).
 """
 
 from __future__ import annotations
@@ -73,28 +76,35 @@ class LearningRun:
         except KeyError:
             return f"IRL_METHOD {self.s.method} is no registered learning method"
 
-    def start(self, h: float, t_s: float) -> None:
-        """A run starts (the mode machine has just entered LEARNING)."""
+    def start(self, h: float, t_s: float) -> str | None:
+        """A run starts (the mode machine has just entered LEARNING); None, or why the
+        method could not begin (the run is then over)."""
         self.runs += 1
         self.stage = 0
         self.applied = False
         self._next_stage_t = None
         self.gains.fly_k0(self.s.learn_from_k0)
-        self._begin_episode(h, t_s)
+        return self._begin_episode(h, t_s)
 
-    def _begin_episode(self, h: float, t_s: float) -> None:
+    def _begin_episode(self, h: float, t_s: float) -> str | None:
         seed = self.s.seed + 1000 * self.runs + self.stage
-        self.episode, text = self.method.begin(self.s, h, seed, t_s)
+        try:
+            self.episode, text = self.method.begin(self.s, h, seed, t_s)
+            text = text.format(stage=f"stage {self.stage + 1}/{self.stages}")
+        except Exception as exc:  # a user's method: the run ends, the loop goes on
+            why = f"learning method failed to begin: {type(exc).__name__}: {exc}"
+            self.abort(why, f"learning rejected: {why}")
+            return why
         what = "learning started" if self.stage == 0 else "refinement started"
-        self.events.append(f"{what} ({text.format(stage=f'stage {self.stage + 1}/{self.stages}')})")
+        self.events.append(f"{what} ({text})")
+        return None
 
     def maybe_next_stage(self, h: float, t_s: float) -> bool:
         """Begin the next stage's episode when it is due; whether one began."""
         if self._next_stage_t is None or t_s < self._next_stage_t or not self.learning:
             return False
         self._next_stage_t = None
-        self._begin_episode(h, t_s)
-        return True
+        return self._begin_episode(h, t_s) is None
 
     @property
     def progress(self) -> float:
@@ -111,7 +121,35 @@ class LearningRun:
         ep = self.episode
         if ep is None or ep.phase is not LearningPhase.SOLVING or ep.result is not None:
             return None
-        return self.method.job(ep, self.s, K_in_use, z_sources)
+        try:
+            return self.method.job(ep, self.s, K_in_use, z_sources)
+        except Exception as exc:
+            self._method_failed("job", exc)
+            return None
+
+    def record(self, m, burst, zs, last) -> None:
+        """This step's data into the episode (the method's ``record``)."""
+        try:
+            self.method.record(self.episode, m, burst, zs, last)
+        except Exception as exc:
+            self._method_failed("record", exc)
+
+    def exploration(self, m) -> np.ndarray | None:
+        """The excitation to add to v now, or None if the method failed (run ended)."""
+        try:
+            w = np.asarray(self.method.exploration(self.episode, m), float)
+        except Exception as exc:
+            self._method_failed("exploration", exc)
+            return None
+        if w.shape != (self.gains.K0.shape[0],) or not np.all(np.isfinite(w)):
+            self._method_failed("exploration", ValueError(f"not {self.gains.K0.shape[0]} "
+                                                          "finite rates"))
+            return None
+        return w
+
+    def _method_failed(self, what: str, exc: Exception) -> None:
+        why = f"learning method failed ({what}): {type(exc).__name__}: {exc}"
+        self.abort(why, f"learning rejected: {why}")
 
     def judge(self, result: LearningResult) -> LearningResult:
         """The verdict on a solver's result (``gains.judge``); a verdict is not judged

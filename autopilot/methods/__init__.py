@@ -45,7 +45,7 @@ def register(number: int, m: LearningMethod) -> None:
         raise ValueError(f"method number {number} is negative")
     if number in _REGISTRY and _REGISTRY[number] is not m:
         raise ValueError(f"IRL_METHOD {number} is already {_REGISTRY[number].name!r}")
-    if not isinstance(m, LearningMethod):
+    if isinstance(m, type) or not isinstance(m, LearningMethod):
         raise TypeError(f"{m!r} does not implement the learning method interface "
                         "(name, refusal, begin, record, exploration, job)")
     _REGISTRY[number] = m
@@ -58,7 +58,7 @@ def load_plugin(spec: str) -> int:
     if not module_name or not attr:
         raise ValueError(f"method plugin {spec!r}: expected 'package.module:attribute'")
     obj = getattr(importlib.import_module(module_name), attr)
-    m = obj() if callable(obj) and not isinstance(obj, LearningMethod) else obj
+    m = obj() if isinstance(obj, type) or not isinstance(obj, LearningMethod) else obj
     number = getattr(m, "number", None)
     if not isinstance(number, int):
         raise ValueError(f"method plugin {spec!r} has no integer 'number' (its IRL_METHOD)")
