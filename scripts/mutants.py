@@ -22,7 +22,8 @@ Mutations (``--list``):
 - ``oe-start-model``: the output-error fit returns the model it started from (the
   packaged 5 deg model), accepted, and the gain is designed on it;
 - ``psd-unchecked``: the semidefiniteness check of ``P`` (``checks.psd_problem``: the data
-  show K0 is not stabilizing, or the final ``P``) never finds a problem.
+  show K0 is not stabilizing, or the final ``P``) never finds a problem;
+- ``plant-no-warm-up``: the plant service's run() skips ``warm_up_compiled``.
 """
 
 from __future__ import annotations
@@ -66,6 +67,10 @@ MUTATIONS = {
         "        np.linalg.cholesky(P + shift * np.eye(P.shape[0]))\n        return None\n",
         "        return None  # MUTANT psd-unchecked: no P is ever indefinite\n",
         "the policy iteration's P_0 and final-P semidefiniteness checks pass whatever P is"),
+    "plant-no-warm-up": Mutation(
+        "plant_sim/service.py", "            warm_up_compiled(self.config)\n",
+        "            pass  # MUTANT plant-no-warm-up\n",
+        "the real-time plant service starts its loop without compiling its numba paths"),
     "oe-start-model": Mutation(
         "autopilot/learning/antithetic.py",
         "    n_read = int(taken.sum())\n",

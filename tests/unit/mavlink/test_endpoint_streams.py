@@ -13,7 +13,7 @@ from autopilot.mavlink.telemetry import EARTH_RADIUS_M, Origin, PositionIntegrat
 from autopilot.mavlink.vehicle import FakeVehicle, Mode, VehicleSnapshot
 from autopilot.parameters import ParameterStore
 
-from .conftest import of_type
+from .conftest import Gcs, of_type
 
 
 def test_heartbeat_is_1_hz_with_the_arduplane_identity(world):
@@ -185,9 +185,16 @@ def test_snapshot_failure_keeps_heartbeating():
 
     p = ParameterStore()
     ep = MavlinkEndpoint(Broken(p), p, EndpointConfig(system_id=3))
-    ep.open_link("gcs", 0.0, ("127.0.0.1", 14550))
-    frames = [o for t in range(5) for o in ep.tick(float(t))]
-    assert len(frames) >= 5 and ep.counters["vehicle_errors"] >= 5
+    peer = ("127.0.0.1", 14550)
+    ep.open_link("gcs", 0.0, peer)
+    gcs = Gcs(ep, "gcs", peer)
+    msgs = gcs.decode([o for t in range(6) for o in ep.tick(float(t))])
+    # 1 Hz on the whole-second grid after the link opened at 0 (t = 1 .. 5), as a healthy
+    # vehicle's; the other streams' frames (sent too) are not heartbeats
+    hbs = of_type(msgs, "HEARTBEAT")
+    assert len(hbs) == 5, [m.get_type() for m in msgs]
+    assert {(hb.get_srcSystem(), hb.get_srcComponent()) for hb in hbs} == {(3, 1)}
+    assert ep.counters["vehicle_errors"] >= 5
 
 
 def _serve(schedules, t0, t1):

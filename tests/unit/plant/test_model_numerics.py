@@ -21,10 +21,16 @@ INF_RATE = ActuatorLimits(rate=(math.inf,) * 5)
 
 
 def test_density_at_40000_ft_is_the_reference_value():
-    assert density_slug_ft3(40_000.0) == pytest.approx(5.8727e-4, rel=1e-4)
+    # The 1976 US Standard Atmosphere (NOAA/NASA/USAF, its tables in SI), independently of
+    # the module: at sea level rho = 1.2250 kg/m^3; at 40,000 ft geometric (12,192 m,
+    # geopotential 12,168.7 m, in the isothermal layer at 216.65 K above 11 km, where
+    # p = 22,632.06 Pa exp(-0.034163 K/m (H - 11,000 m) / 216.65 K) = 18,823 Pa)
+    # rho = 0.30267 kg/m^3. One slug is 14.59390294 kg, one foot 0.3048 m (exact).
+    kg_m3_per_slug_ft3 = 14.59390294 / 0.3048**3  # 515.3788
+    assert density_slug_ft3(40_000.0) == pytest.approx(0.30267 / kg_m3_per_slug_ft3, rel=1e-4)
+    assert density_slug_ft3(0.0) == pytest.approx(1.2250 / kg_m3_per_slug_ft3, rel=1e-4)
     assert density_fast(40_000.0) == pytest.approx(density_slug_ft3(40_000.0), rel=1e-14)
     # Sea level and the derived tropopause base of the reference table (atmosphere4.m).
-    assert atmosphere(0.0)[2] == 0.00237691267925741
     h_b, _, t_b, p_b, r_b = layer_bases()[1]
     assert h_b == 36_089.239
     assert t_b == pytest.approx(389.97, rel=1e-8)

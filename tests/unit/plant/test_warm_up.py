@@ -3,13 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
-
-from hfa_bus import SyncMode
-from plant_sim.core import PlantConfig
-from plant_sim.service import PlantService
-from tests.unit.bus.test_memory_bus import MemoryNetwork
+from pathlib import Path
 
 _PROBE = """
 import importlib, json, pkgutil
@@ -47,9 +44,38 @@ def test_after_the_warm_up_the_loops_paths_compile_nothing_in_a_fresh_interprete
     assert got["flown"] == got["warm"], got
 
 
+_SERVICE_PROBE = _PROBE.split("before = compiled()")[0] + """
+before = compiled()
+from plant_sim.service import PlantService
+from tests.unit.bus.test_memory_bus import MemoryNetwork
+plant = PlantService(MemoryNetwork().bus(), PlantConfig(sync=SyncMode.REALTIME))
+plant.run(max_steps=0)
+core = plant.core
+untouched = [core.step, core.commands_applied, core.command_timeouts]
+warm = compiled()
+for _ in range(2):  # the loop's paths, on the service's own core
+    core.sensors_payload(); core.apply_command_imperial(core.step, core.trim.u + 0.01)
+    core.advance(); core.burst_payload(); core.ground_truth_payload(); core.hold_trim()
+    core.advance()
+plant.close()
+print(json.dumps({"before": before, "warm": warm, "flown": compiled(), "untouched": untouched}))
+"""
+
+
 def test_the_real_time_service_warms_up_on_a_throwaway_core():
-    plant = PlantService(MemoryNetwork().bus(), PlantConfig(sync=SyncMode.REALTIME))
-    plant.run(max_steps=0)
-    core = plant.core
-    assert (core.step, core.commands_applied, core.command_timeouts) == (0, 0, 0)
-    plant.close()
+    # In a fresh interpreter (in this one earlier tests may have compiled everything): the
+    # service's run() compiles the loop's paths before its first step, on a throwaway core
+    # (its own is untouched), so that flying them afterwards compiles nothing more.
+    root = Path(__file__).resolve().parents[3]
+    out = subprocess.run([sys.executable, "-c", _SERVICE_PROBE], capture_output=True,
+                         text=True, timeout=300, check=True, cwd=root,
+                         env={**os.environ, "PYTHONPATH": str(root)}).stdout
+    got = json.loads(out.strip().splitlines()[-1])
+    assert not any(got["before"].values()), got
+    assert got["untouched"] == [0, 0, 0], got
+    compiled = {n for n, k in got["warm"].items() if k}
+    # measured: the loop's six (actuators.clamp_command, ramp_slew, boundary._fill_sensors,
+    # _fill_burst, model.rhs_into, simulate.rk4_advance), one signature each
+    assert {"plant_sim.model.rhs_into", "plant_sim.simulate.rk4_advance",
+            "plant_sim.boundary._fill_sensors", "plant_sim.boundary._fill_burst"} <= compiled, got
+    assert got["flown"] == got["warm"], got  # nothing left to compile: the warm-up ran
