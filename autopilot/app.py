@@ -15,7 +15,8 @@ from autopilot import methods
 from autopilot.baseline import load_design_model, with_model
 from autopilot.core import AutopilotCore
 from autopilot.parameters import ParameterStore
-from autopilot.service import AutopilotService, load_learned_gain
+from autopilot.records import load_learned_gain
+from autopilot.service import AutopilotService
 from autopilot.settings import control_settings
 from autopilot.sim_eta import PARAM as SIM_ETA_PARAM
 from autopilot.sim_eta import SimEtaBinding

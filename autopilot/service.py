@@ -18,18 +18,18 @@ import time
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 
-import numpy as np
-
-from autopilot.boundary import (
-    LEARNER_STATE_IDX,
-    burst_from_view,
-    command_payload,
-    measurement_from_view,
-)
+from autopilot.boundary import command_payload, measurement_from_view
+from autopilot.burst_feed import BurstFeed
 from autopilot.core import AutopilotCore
-from autopilot.learning.antithetic import AntitheticData
 from autopilot.outcome import Outcome
-from autopilot.state_store import StateStore, StateStoreError
+from autopilot.records import (
+    EPISODE_RECORD,
+    GAIN_RECORD,
+    episode_record,
+    gain_record,
+    jsonable,
+)
+from autopilot.state_store import StateStore
 from hfa_bus import (
     AutopilotMode,
     AutopilotStatus,
@@ -38,7 +38,6 @@ from hfa_bus import (
     DropCounter,
     Keys,
     PlantStatus,
-    SensorBurst,
     Sensors,
     SensorSetId,
     SimAction,
@@ -50,8 +49,6 @@ from hfa_bus import (
 from hfa_bus.units import FT_TO_M
 
 log = logging.getLogger("autopilot.service")
-GAIN_RECORD = "learned_gain"
-EPISODE_RECORD = "last_episode"
 STATUS_PERIOD_S = 0.5
 HOUSEKEEPING_PERIOD_S = 0.04
 """Period of the loop thread's timers (watchdog, solver hand-off, events, status). At
@@ -59,66 +56,6 @@ HOUSEKEEPING_PERIOD_S = 0.04
 is well inside the 0.5 s data watchdog and a solve's own duration."""
 TRIM_ETA_RANGE_RAD = (0.0, math.radians(40.0))
 """Trim dihedrals a simulated plant can move to (its trims exist from 0 to 40 deg)."""
-BURST_WAIT_S = 0.005
-"""Longest wait for a step's ``SensorBurst`` after its ``Sensors`` (see ``_burst_for``)."""
-BURST_START_WAIT_S = 0.2
-"""Longest wait, on a learning request, for the first burst after subscribing to them."""
-
-
-def jsonable(obj):
-    """``obj`` with numpy arrays as lists and non-finite floats as None (strict JSON)."""
-    if isinstance(obj, dict):
-        return {k: jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
-
-
-def _data_record(data) -> dict | None:
-    """The episode's data for ``last_episode.json``: IRL's integrals whole; an output-error
-    run's raw windows (hundreds of thousands of readings) by their size only."""
-    if data is None:
-        return None
-    if isinstance(data, AntitheticData):
-        return {"method": "output_error", "samples_per_window": len(data.y_plus),
-                "channels": data.y_plus.shape[1], "derivative_rows": list(data.derivative_rows),
-                "h_sub_s": data.h_s, "n_missing_periods": data.n_missing_steps}
-    return {"delta_zz": np.asarray(data.delta_zz), "I_zz_distinct":
-            np.asarray(data.I_zz_distinct), "I_zv": np.asarray(data.I_zv),
-            "n_dropped": data.n_dropped}
-
-
-def load_learned_gain(store: StateStore, algorithm: int, n_z: int) -> np.ndarray | None:
-    """The persisted learned gain for this algorithm and size, or None."""
-    rec = store.load(GAIN_RECORD)
-    if rec.error:
-        log.warning("learned gain not loaded: %s", rec.error)
-    data = rec.data
-    if not data or data.get("algorithm") != algorithm:
-        return None
-    K = np.array(data.get("K", []), dtype=float)
-    if algorithm == 1 and K.shape == (2, n_z - 1) and np.all(np.isfinite(K)):
-        # A gain learned before the learner kept the altitude: 2 x 7 on [x_p'; e] with
-        # x_p = [V, alpha, theta, q, eta, eta_dot]. A zero column on h' is the same law.
-        log.info("stored 2 x 7 gain (before the altitude was kept) flown with K_h' = 0")
-        return np.insert(K, LEARNER_STATE_IDX.index(2), 0.0, axis=1)
-    if K.shape != (2, n_z) or not np.all(np.isfinite(K)):
-        # Kept on disk under another name: the next learned gain would overwrite it.
-        keep = f"{GAIN_RECORD}-{K.shape[0] if K.ndim else 0}x{K.shape[-1] if K.ndim else 0}"
-        try:
-            store.save(keep, data)
-        except StateStoreError as exc:
-            log.warning("could not keep the unusable stored gain as %s: %s", keep, exc)
-        log.warning("stored learned gain has shape %s (expected (2, %d)) or is not finite; "
-                    "not used, kept as %s", K.shape, n_z, store.path(keep).name)
-        return None
-    return K
 
 
 class AutopilotService:
@@ -140,15 +77,6 @@ class AutopilotService:
         # Sensors message is answered on the thread that delivers it (no hand-off to the
         # loop thread: measured 55 us per step in lockstep); the loop keeps the timers.
         self.sensor_drops = DropCounter(self.keys.sensors)
-        self.burst_drops = DropCounter(self.keys.sensor_burst)
-        self._burst_cv = threading.Condition()
-        self._burst_latest = None
-        self._bursts = None
-        """The ``SensorBurst`` subscription, held only while the core wants bursts
-        (``_sync_bursts``): the plant sends them only while somebody subscribes."""
-        self._bursts_lock = threading.Lock()
-        self._bursts_held_until = -math.inf
-        """A learning request subscribes before the core enters LEARNING: kept till then."""
         self._sensors = bus.subscribe(self.keys.sensors, self._on_sensor_sample)
         self._token = bus.declare_liveliness(self.keys.alive_autopilot)
         self._plant_alive = False
@@ -180,11 +108,8 @@ class AutopilotService:
         """Called from the loop thread once per iteration (outside the lock)."""
         self.last_measurement = None
         self.last_solve_s = float("nan")
-        self._bursts_seen = False
-        self.bursts_missed = 0
-        """Steps whose burst did not come within ``BURST_WAIT_S``."""
         self.started_wall = clock()
-        self._sync_bursts()
+        self.bursts = BurstFeed(bus, self.keys.sensor_burst, core.wants_bursts, clock)
 
     # -- liveliness ---------------------------------------------------------------------
     def _on_plant_liveliness(self, _key: str, alive: bool) -> None:
@@ -203,28 +128,10 @@ class AutopilotService:
             if not self._plant_alive and self.clock() - self._last_sensor_wall > 1.0:
                 return Outcome.denied("no plant: learning needs live sensors")
         # The run's integrals take the sub-samples: subscribe to bursts first and give the
-        # plant a moment to see it (its next step; measured 0.6 ms through a router). A
-        # plant that sends none (a HIL device may not) is flown on the step ends, as before.
-        self._bursts_held_until = self.clock() + BURST_START_WAIT_S + 1.0
-        self._sync_bursts(True)
-        with self._burst_cv:
-            self._burst_cv.wait_for(lambda: self._burst_latest is not None, BURST_START_WAIT_S)
+        # plant a moment to see it (its next step; measured 0.6 ms through a router).
+        self.bursts.hold()
         with self.lock:
             return self.core.start_learning()
-
-    def _sync_bursts(self, want: bool | None = None) -> None:
-        """Hold the ``SensorBurst`` subscription while the core wants bursts, else drop it."""
-        with self._bursts_lock:
-            if want is None:
-                want = self.core.wants_bursts() or self.clock() < self._bursts_held_until
-            if want and self._bursts is None:
-                self._bursts = self.bus.subscribe(self.keys.sensor_burst, self._on_burst_sample)
-            elif not want and self._bursts is not None:
-                handle, self._bursts = self._bursts, None
-                handle.close()
-                with self._burst_cv:  # a later subscription starts from nothing seen
-                    self._burst_latest = None
-                    self._bursts_seen = False
 
     def request_trim_move(self, eta_rad: float) -> Outcome:
         """Ask a simulated plant to move its trim dihedral in flight (``SimControl``
@@ -279,12 +186,12 @@ class AutopilotService:
             self._pool.shutdown(wait=False, cancel_futures=True)
         if self.solver is not None:
             self.solver.close()
-        self._sync_bursts(False)
+        self.bursts.sync(False)
         for h in (self._sensors, self._token, self._watch, self._plant_status_sub):
             h.close()
         # What the bus brought in, for the post-mortem: malformed payloads are only counted
         # (and logged at most every 5 s) while running.
-        for drops in (self.sensor_drops, self.burst_drops):
+        for drops in (self.sensor_drops, self.bursts.drops):
             log.info("bus payloads %s", drops.summary())
 
     def emit(self, text: str) -> None:
@@ -318,7 +225,7 @@ class AutopilotService:
             now = self.clock()
             self._watch_data(now)
             self._service_learning()
-            self._sync_bursts()
+            self.bursts.sync()
             if self.solver is not None:
                 self._service_saves()
             self._drain_events()
@@ -343,41 +250,9 @@ class AutopilotService:
             if self.core.modes.mode is not was:
                 self.emit(f"no sensors for {self.data_timeout_s:.1f} s: failsafe")
 
-    def _burst_for(self, step: int):
-        """The ``SensorBurst`` of ``step``, waiting up to ``BURST_WAIT_S`` for it.
-
-        The plant publishes the burst just before the ``Sensors`` of the same step, but the
-        two keys have their own subscribers, so the sensors can overtake it (measured: about
-        a quarter of the steps in lockstep). A step without its burst costs Algorithm 1 the
-        learning interval and leaves Algorithm 2's filters with a coarser update, so the
-        loop waits briefly for it once the plant has been seen sending bursts.
-        """
-        if self._bursts is None:  # not subscribed: none will come (and none is waited for)
-            return None
-        with self._burst_cv:
-            b = self._burst_latest
-            if (b is None or b.header.step != step) and self._bursts_seen:
-                self._burst_cv.wait_for(
-                    lambda: (self._burst_latest is not None
-                             and self._burst_latest.header.step >= step), BURST_WAIT_S)
-                b = self._burst_latest
-        if b is None or b.header.step != step:
-            if self._bursts_seen:
-                self.bursts_missed += 1
-            return None
-        self._bursts_seen = True
-        return burst_from_view(b)
-
-    def _on_burst_sample(self, _key: str, payload: bytes) -> None:
-        view = self.burst_drops.decode_floats(payload, SensorBurst)
-        if view is not None and self._bursts is not None:  # not one in flight at unsubscribe
-            with self._burst_cv:
-                self._burst_latest = view  # only the newest matters: one per step
-                self._burst_cv.notify_all()
-
     def _on_sensors(self, view, now: float) -> None:
         m = measurement_from_view(view)
-        burst = self._burst_for(m.step)
+        burst = self.bursts.for_step(m.step)
         with self.lock:
             u = self.core.step(m, burst)
             self.last_measurement = m
@@ -417,9 +292,10 @@ class AutopilotService:
             # Records first, in the worker, then the verdict: a ground station acked "done"
             # reads last_episode.json and learned_gain.json as they are after this run.
             verdict = self.core.judge(result)
-            records = [(EPISODE_RECORD, self._episode_record(verdict, data, verdict.accepted))]
+            records = [(EPISODE_RECORD, episode_record(self.core, verdict, data,
+                                                       verdict.accepted, self.last_solve_s))]
             if verdict.accepted:
-                records.append((GAIN_RECORD, self._gain_record(verdict)))
+                records.append((GAIN_RECORD, gain_record(self.core.s.algorithm, verdict)))
             self._pending_result = verdict
         self._saves = [self.solver.submit("save", *r) for r in records]  # outside the lock
 
@@ -455,17 +331,8 @@ class AutopilotService:
             except Exception:  # a hook must never stop the control loop
                 log.exception("tick hook failed")
 
-    def _gain_record(self, result) -> dict:
-        return {
-            "algorithm": self.core.s.algorithm, "K": np.asarray(result.K).tolist(),
-            "iterations": result.iterations, "rank": result.rank,
-            "n_unknowns": result.n_unknowns, "condition_number": result.condition_number,
-            "residual": result.residual, "n_intervals": result.n_intervals,
-            "saved_wall_time": time.time(),
-        }
-
     def _persist(self, result) -> None:
-        record = self._gain_record(result)
+        record = gain_record(self.core.s.algorithm, result)
         try:
             self.store.save(GAIN_RECORD, jsonable(record))
         except Exception as exc:
@@ -475,38 +342,10 @@ class AutopilotService:
         """The last episode's data and diagnostics (accepted or not), for reports and
         post-mortems: the IRL data rows, the P_i / K_i history and the verdict."""
         try:
-            self.store.save(EPISODE_RECORD, jsonable(self._episode_record(result, data,
-                                                                          applied)))
+            record = episode_record(self.core, result, data, applied, self.last_solve_s)
+            self.store.save(EPISODE_RECORD, jsonable(record))
         except Exception as exc:
             self.emit(f"learning data NOT persisted: {exc}")
-
-    def _episode_record(self, result, data, applied: bool) -> dict:
-        """The record as arrays: ``jsonable`` (in the solver process if there is one) makes
-        it JSON."""
-        def arr(a):
-            return None if a is None else np.asarray(a)
-
-        core = self.core
-        record = {
-            "algorithm": core.s.algorithm, "episode": core.episodes, "applied": applied,
-            "accepted": result.accepted, "reason": result.reason,
-            "reason_code": result.reason_code, "iterations": result.iterations,
-            "rank": result.rank, "n_unknowns": result.n_unknowns,
-            "condition_number": result.condition_number, "residual": result.residual,
-            "K": arr(result.K), "P": arr(result.P),
-            "K_history": [arr(k) for k in result.K_history],
-            "P_history": [arr(p) for p in result.P_history],
-            "solve_s": self.last_solve_s, "seed": core.episode.settings.seed
-            if core.episode is not None else None,
-            "method": core.s.method,
-            "excitation_rms": core.s.run_excitation_rms, "band_rad_s": list(core.s.band_rad_s),
-            "window_s": (core.episode.settings.window_s if core.episode is not None
-                         else core.s.window_s), "interval_s": core.s.interval_s,
-            "data": _data_record(data),
-            "details": result.details,
-            "saved_wall_time": time.time(),
-        }
-        return record
 
     def _drain_events(self) -> None:
         with self.lock:

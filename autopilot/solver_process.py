@@ -43,7 +43,7 @@ log = logging.getLogger("autopilot.solver_process")
 
 def _worker(conn, state_dir: str) -> None:
     """The worker's loop: ``(job_id, kind, args)`` in, ``(job_id, ok, value)`` out."""
-    from autopilot.service import jsonable
+    from autopilot.records import jsonable
     from autopilot.state_store import StateStore
 
     store = StateStore(state_dir)

@@ -24,7 +24,8 @@ from autopilot.settings import METHOD_IRL, METHOD_OE
 ENTRY_POINT_GROUP = "hfa_sitl.learning_methods"
 _REGISTRY: dict[int, LearningMethod] = {METHOD_IRL: IrlMethod(), METHOD_OE: OutputErrorMethod()}
 
-__all__ = ["LearningMethod", "SolveJob", "method", "register", "registered", "load_plugin",
+__all__ = ["LearningMethod", "SolveJob", "method", "register", "registered", "unregister",
+           "load_plugin",
            "load_entry_points", "parameter_definitions"]
 
 
@@ -49,6 +50,13 @@ def register(number: int, m: LearningMethod) -> None:
         raise TypeError(f"{m!r} does not implement the learning method interface "
                         "(name, refusal, begin, record, exploration, job)")
     _REGISTRY[number] = m
+
+
+def unregister(number: int) -> None:
+    """Remove a registered plugin (the built-in methods stay)."""
+    if int(number) in (METHOD_IRL, METHOD_OE):
+        raise ValueError(f"IRL_METHOD {number} is built in")
+    _REGISTRY.pop(int(number), None)
 
 
 def load_plugin(spec: str) -> int:

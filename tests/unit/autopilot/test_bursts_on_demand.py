@@ -9,9 +9,10 @@ subscriber. Memory bus, the cores stepped in a loop; the clock is a list the tes
 from __future__ import annotations
 
 from autopilot.baseline import load_design_model, with_model
+from autopilot.burst_feed import BURST_START_WAIT_S
 from autopilot.core import AutopilotCore
 from autopilot.parameters import ParameterStore
-from autopilot.service import BURST_START_WAIT_S, AutopilotService
+from autopilot.service import AutopilotService
 from autopilot.settings import control_settings
 from autopilot.state_store import StateStore
 from hfa_bus import AutopilotMode, Keys, MemoryNetwork, SensorBurst, Sensors, SyncMode
@@ -78,10 +79,10 @@ def test_algorithm1_subscribes_to_bursts_for_a_learning_run_only(tmp_path):
         assert core.modes.mode is AutopilotMode.LEARNING and core.wants_bursts()
         assert probe.has_subscribers(K.sensor_burst)
         assert core.stop_learning().accepted
-        service._sync_bursts()  # the learning request's hold has not expired yet
+        service.bursts.sync()  # the learning request's hold has not expired yet
         assert probe.has_subscribers(K.sensor_burst)
         now[0] += BURST_START_WAIT_S + 1.5
-        service._sync_bursts()  # the loop's housekeeping, after the hold
+        service.bursts.sync()  # the loop's housekeeping, after the hold
         assert not probe.has_subscribers(K.sensor_burst)
         assert service._burst_for(1) is None  # and no step waits for a burst
     finally:
@@ -96,7 +97,7 @@ def test_a_refused_learning_request_drops_its_burst_subscription_after_the_hold(
         outcome = service.start_learning()  # never flown: not steady
         assert not outcome.accepted and outcome.reason
         now[0] += BURST_START_WAIT_S + 1.5
-        service._sync_bursts()
+        service.bursts.sync()
         assert not probe.has_subscribers(K.sensor_burst)
     finally:
         service.close()
@@ -107,7 +108,7 @@ def test_algorithm2_keeps_its_burst_subscription_its_filters_take_every_sub_samp
     core = service.core
     try:
         assert core.wants_bursts() and probe.has_subscribers(K.sensor_burst)
-        service._sync_bursts()
+        service.bursts.sync()
         assert probe.has_subscribers(K.sensor_burst)
     finally:
         service.close()

@@ -130,7 +130,7 @@ def test_baseline_needs_a_model_and_a_rejection_keeps_the_gain():
 def test_episode_records_are_strict_json_even_for_a_rejected_result(tmp_path):
     import json
 
-    from autopilot.service import jsonable
+    from autopilot.records import jsonable
     from autopilot.state_store import StateStore
 
     record = jsonable({"residual": float("nan"), "cond": float("inf"),

@@ -13,7 +13,7 @@ from autopilot.boundary import burst_from_message, command_message, measurement_
 from autopilot.core import AutopilotCore
 from autopilot.episode import AntitheticEpisode
 from autopilot.parameters import ParameterStore
-from autopilot.service import _data_record
+from autopilot.records import data_record
 from autopilot.settings import control_settings
 from hfa_bus import AutopilotMode, LearningPhase, PlantModel
 from hfa_harness import offline
@@ -77,7 +77,7 @@ def test_an_output_error_run_learns_a_near_optimal_gain_and_applies_it():
     assert r.details["chi2_per_dof"] == pytest.approx(1.0, abs=0.05)
     assert gap <= r.details["predicted_gap_p90"] and r.details["predicted_gap"] <= 1e-2
     assert dv < 0.5 and deta < 0.5
-    record = _data_record(core.episode.data())
+    record = data_record(core.episode.data())
     assert record["method"] == "output_error"
     assert record["samples_per_window"] == round(WINDOW_S / 0.0025)
     assert record["n_missing_periods"] == 0 and record["derivative_rows"] == [0, 2]

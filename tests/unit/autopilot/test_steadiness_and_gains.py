@@ -16,7 +16,7 @@ from autopilot.gains import GAIN_FACTORY, GAIN_K0, GAIN_LEARNED, initial_gain
 from autopilot.guards import EXCURSION_LOWPASS_S
 from autopilot.learning.augmented import augment, is_stabilizing, relative_cost_gap
 from autopilot.parameters import ParameterStore
-from autopilot.service import load_learned_gain
+from autopilot.records import load_learned_gain
 from autopilot.settings import ControlSettings, control_settings
 from autopilot.state_store import StateStore
 from autopilot.steadiness import SteadinessMonitor, SteadySignal
