@@ -70,6 +70,7 @@ nav:
       - Algorithm 2 (output feedback): learning/algorithm2.md
       - Noisy sensors: learning/noisy-sensors.md
       - Output error: learning/output-error.md
+      - Adding a method: learning/adding-a-method.md
   - Theory:
       - IRL notes: theory/irl.md
       - The VFA model: theory/vfa-model.md
