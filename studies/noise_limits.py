@@ -90,7 +90,7 @@ def record(scale: float, seed: int, rms: float, window_s: float,
             w_last = ev[1]
         else:
             panels.append((*ev[1:], w_last))
-    data, Q, R, K = job
+    data, Q, R, K = job.data, job.Q, job.R, job.K0
     return dict(data=data, Q=Q, R=R, K=K, panels=panels, model=model, settings=settings,
                 v0_ft_s=float(plant.sim.x[0]), lam=SVF_DEFAULT_RAD_S,
                 steps_per_interval=ep.settings.steps_per_interval, excitation=ep.excitation)
