@@ -1,4 +1,4 @@
-"""Learning campaigns driven over MAVLink against running services (tests and report).
+"""Learning campaigns driven over MAVLink against running services (tests, soak, studies, report).
 
 - :func:`learn` asks for one learning run (``MAV_CMD_USER_1``) and, while the autopilot
   refuses because it is not steady yet, asks again every few simulated seconds;

@@ -1,6 +1,7 @@
 """Run the plant and the autopilot as real processes on loopback, and watch them.
 
-Shared by the integration tests and the reproduction report (``report/build.py``).
+Shared by the integration tests, the benchmarks (``bench_fleet``, ``bench_realtime``, the soak),
+the services ladder (``studies.noise_ladder_services``) and the report (``report/build.py``).
 
 - ``Services``: starts ``python -m plant_sim run`` (zenoh listener on a free
   port) and ``python -m autopilot run`` (connecting to it, MAVLink on a given
