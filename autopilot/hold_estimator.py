@@ -24,7 +24,7 @@ reading as a state (V', h'; theta' and eta' are the q and eta_dot gyros'). The n
 each channel is estimated from its own readings (third differences,
 ``learning.antithetic.noise_std``), so the filter needs no data sheet.
 
-What it does (``python -m bench.hold_wander``): the hold's dihedral wander on ``typical``
+What it does (``python -m studies.hold_wander``): the hold's dihedral wander on ``typical``
 about halves on average (nonlinear plant, 6 seeds, 150 s: 0.42 to 0.23 deg rms), not on
 every seed; what is left is chiefly the vertical speed's noise, which the gain's altitude
 terms chase (``docs/learning/noisy-sensors.md``, "The hold on noisy sensors").

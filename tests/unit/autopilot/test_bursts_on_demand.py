@@ -84,7 +84,7 @@ def test_algorithm1_subscribes_to_bursts_for_a_learning_run_only(tmp_path):
         now[0] += BURST_START_WAIT_S + 1.5
         service.bursts.sync()  # the loop's housekeeping, after the hold
         assert not probe.has_subscribers(K.sensor_burst)
-        assert service._burst_for(1) is None  # and no step waits for a burst
+        assert service.bursts.for_step(1) is None  # and no step waits for a burst
     finally:
         service.close()
 
