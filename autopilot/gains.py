@@ -5,9 +5,10 @@ eta = 5 deg control model with the default weights (``baseline.factory_gain``), 
 gain as a manufacturer would ship; it stabilizes the linearizations from 0 to 18 deg (its
 closed loop loses stability at 18.2 deg) and flies speed changes before any learning. Without
 a model it is K0 (integral action on e plus climb-rate damping on h'; K0 = 0 is not
-admissible, ``docs/theory/irl.md`` section 1), which has no feedback on the dihedral, so speed changes are refused while it flies. A learned gain
-replaces the gain in use only through :meth:`GainBook.offer`, which applies the checks every
-method's result goes through (:func:`judge`). In BASELINE mode the model-based LQR-PI gain
+admissible, ``docs/theory/irl.md`` section 1), which has no feedback on the dihedral, so
+speed changes are refused while it flies. A learned gain replaces the gain in use only
+through :meth:`GainBook.offer`, after the checks every method's result goes through
+(:func:`judge`). In BASELINE mode the model-based LQR-PI gain
 flies; during the first episode of a ``learn_from_k0`` run (the paper's protocol) K0 does.
 """
 
