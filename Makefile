@@ -31,7 +31,7 @@ test: $(STAMP)
 test-long: $(STAMP)
 	$(PY) -m pytest -q --durations=5 -m long --ignore=tests/containers
 
-# docker-compose.yml in real containers: podman offline (README "How CI runs it").
+# docker-compose.yml in real containers: podman offline (docs/containers.md, "How CI runs it").
 test-containers: $(STAMP)
 	PY=$(PY) bash scripts/containers/prepare.sh
 	$(PY) scripts/containers/stack.py

@@ -8,9 +8,9 @@ parameter protocol, the docs and the checks all derive from this table.
 Units: airspeeds are SI (m/s) because that is what MAVLink commands carry. The learning settings
 (LQR weights, gains) live in the learner's own unit system (ft, s, rad; the seed paper and the
 VFA model are imperial), stated in each ``unit``; the augmented state is
-``z = [V', alpha', h', theta', q', eta', eta_dot', e]`` (irl-notes section 1, seed paper eq. (16),
-with the altitude kept: ``autopilot.core``) and the input ``v = u' = [delta_ao', delta_ec']``, so
-``K`` is 2 x 8 with ``v = -K z``.
+``z = [V', alpha', h', theta', q', eta', eta_dot', e]`` (docs/theory/irl.md section 1, seed paper
+eq. (16), with the altitude kept: ``autopilot.core``) and the input
+``v = u' = [delta_ao', delta_ec']``, so ``K`` is 2 x 8 with ``v = -K z``.
 
 :class:`ParameterStore` is thread-safe: the MAVLink endpoint and the autopilot core may call it
 from different threads. Listeners run after the lock is released, on the caller's thread.
@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from autopilot.state_store import StateStore, StateStoreError
 
 RECORD_NAME = "parameters"
-TRIM_AIRSPEED_M_S = 68.0 * 0.3048  # the VFA trim V = 68 ft/s (vfa-model.md) = 20.7264 m/s
+TRIM_AIRSPEED_M_S = 68.0 * 0.3048  # VFA trim 68 ft/s (docs/theory/vfa-model.md) = 20.7264 m/s
 N_AUG_STATES = 8  # [V, alpha, h, theta, q, eta, eta_dot, e_I]
 N_INPUTS = 2  # [delta_ao, delta_ec]
 AUG_STATE_NAMES = ("V", "ALPHA", "H", "THETA", "Q", "ETA", "ETADOT", "EI")
@@ -112,7 +112,7 @@ _Q_DEFAULTS = (1.0, 1.0, 0.3, 1.0, 1.0, 1.0, 1.0, 1.0)
 _R_DEFAULTS = (100.0, 100.0)
 _Q_UNITS = ("(ft/s^2)^-2", "(rad/s)^-2", "(ft/s)^-2", "(rad/s)^-2", "(rad/s^2)^-2", "(rad/s)^-2",
             "(rad/s^2)^-2", "(ft/s)^-2")
-# K0 (seed paper Remark 11's K0 = 0 is not admissible, irl-notes section 1): [0.006, 0.005]
+# K0 (seed paper Remark 11's K0 = 0 is not admissible, docs/theory/irl.md section 1): [0.006, 0.005]
 # rad/ft on e and [0, 5e-4] rad/ft on h' (climb-rate damping on the centre elevator) make
 # A - B K0 Hurwitz on the eta = 5 deg control model (largest real part -7.1e-3 1/s; stable
 # from 3 to 7 deg). Integral action alone leaves the altitude mode unstable (+2.3e-4 1/s):
@@ -141,7 +141,7 @@ PARAMETERS: tuple[ParamDef, ...] = (
     _r("LQR_R_EC", _R_DEFAULTS[1], 1e-6, 1e6, "(rad/s)^-2", "LQR input weight R[1,1] on delta_ec'"),
     # Excitation and window of the sampled-data protocol (100 Hz control, 2.5 ms bursts),
     # measured on the nonlinear VFA at eta = 5 deg, repeated runs from the gain in use
-    # (learning/README.md, "Repeated learning"): the band must reach below the phugoid
+    # (docs/learning/algorithm1.md): the band must reach below the phugoid
     # (0.75 rad/s). Above it V' and h' move together (V' ~ -(g/V) h', energy exchange) and
     # the data are nearly collinear: from 2 rad/s the condition number reached 4e5 and the
     # cost gap 6e-5; from 0.2 rad/s, 30 runs in a row stayed within 2e-7. The error is the
@@ -175,7 +175,7 @@ PARAMETERS: tuple[ParamDef, ...] = (
        "State-variable filter corner (0: only without measured derivatives)"),
     _r("IRL_CONF", 0.05, 0.0, 10.0, "", "Largest disagreement of a gain's data halves (0 off)"),
     _i("IRL_ALGO", 1, 1, 2, "", "1 full-state (Algorithm 1), 2 output feedback (Algorithm 2)"),
-    # Learning on noisy sensors (autopilot/learning/antithetic.py; README "Noisy sensors"):
+    # Learning on noisy sensors (autopilot/learning/antithetic.py; docs/learning/output-error.md):
     # the paper's IRL needs near-perfect sensors. Output error on two mirrored windows,
     # measured on the nonlinear VFA at 5 deg with the typical sensors scaled, 10 seeds:
     # 2 x 240 s at 1e-3 rad/s over 0.2-5 rad/s gave every gain within 1.7e-4 (1/100 of

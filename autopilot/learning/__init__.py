@@ -39,7 +39,7 @@ data), or ``K0 @ M_bar`` from a model.
 
 Noisy sensors (issue 15; not flown by the services yet): :mod:`.output_error` fits
 ``x' = A x + B u`` by output error to the odd part of two windows flown with mirrored
-excitations (the README's "Noisy sensors": near the Cramer-Rao bound where the paper's
+excitations (docs/learning/output-error.md: near the Cramer-Rao bound where the paper's
 identity is lost in the noise).
 
 Model-based pieces (baseline mode, tests, displays): :func:`augment`, :func:`lqr_pi`,

@@ -263,7 +263,7 @@ def test_a_stored_learned_gain_is_flown_as_learned_and_speed_changes_are_allowed
 
 @pytest.mark.parametrize("scale", [1.0, 0.1])
 def test_on_typical_sensors_the_vehicle_flies_and_never_takes_a_worse_gain(scale):
-    # Measured (learning/README.md, "Noisy sensors"): at typical noise and at 1/10 of it
+    # Measured (docs/learning/noisy-sensors.md): at typical noise and at 1/10 of it
     # the learning starts and is rejected (the data do not determine the gain): with seed 4
     # at both scales the noise makes the data's P_0 indefinite (min eigenvalue -393 and
     # -373 of 4.8e3), so the solve says K0 (the gain flown) is not stabilizing. The gain
