@@ -34,6 +34,7 @@ def test_algorithm1_on_the_nonlinear_plant_meets_the_cost_bars():
     s = system()
     K_lqr, _ = lqr_pi(s, Q, R)
     K0 = lqr_pi(s, Q, 100 * R)[0]
+    assert relative_cost_gap(s, K0, Q, R) > 1.0  # 3.08: the runs start far from the optimum
     gaps, errs = [], []
     for seed in SEEDS:
         ex = ALGORITHM1.excitation(2, seed)
@@ -48,8 +49,10 @@ def test_algorithm1_on_the_nonlinear_plant_meets_the_cost_bars():
     print("\nAlgorithm 1, nonlinear VFA: cost gaps", " ".join(f"{g:.2e}" for g in gaps))
     print("  gain errors", " ".join(f"{e:.2e}" for e in errs))
     print(f"  median gap {np.median(gaps):.2e}, worst {np.max(gaps):.2e}")
-    assert np.median(gaps) <= 1e-3
-    assert np.max(gaps) <= 1e-2
+    # the learning issue's bars were 1e-3 (median) and 1e-2 (worst); measured 3.0e-6 and
+    # 5.1e-4 (gaps 1.2e-7 .. 5.1e-4 over the 10 seeds): 10x those
+    assert np.median(gaps) <= 3e-5
+    assert np.max(gaps) <= 5e-3
 
 
 def test_algorithm2_on_the_nonlinear_plant_from_v_and_actuators_only():
@@ -85,7 +88,16 @@ def test_algorithm2_on_the_nonlinear_plant_from_v_and_actuators_only():
     for case, g in gaps.items():
         print(f"\nAlgorithm 2 ({case}), nonlinear VFA: cost gaps (nan = rejected)",
               " ".join(f"{x:.2e}" for x in g))
+    # From Kb0 = K_lqr(Q, 100 R) M_bar: gap 0.45 on the paper's cost, 4.2 on e's.
     paper = np.array(gaps["paper Q_bar"])
     assert np.all(np.isfinite(paper)), "every seed must give an accepted, stabilizing gain"
     print(f"  paper Q_bar: median {np.median(paper):.2e}, worst {np.max(paper):.2e}")
-    assert np.median(paper) <= 1e-2
+    # the learning issue's bar: median 1e-2; measured median 1.4e-4, worst 3.0e-3
+    assert np.median(paper) <= 1.5e-3 and np.max(paper) <= 3e-2
+    # The model-free cost on e: measured 5 of the 10 seeds accepted (1, 2, 4, 5, 9; the
+    # others rejected), gaps 4.9e-7 .. 1.8e-3, median 7.7e-5. A case that rejected every
+    # seed passed before; not here.
+    measured = np.array(gaps["measured e"])
+    accepted = measured[np.isfinite(measured)]
+    assert len(accepted) >= 4, measured
+    assert np.median(accepted) <= 8e-4 and np.max(accepted) <= 2e-2, accepted
