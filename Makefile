@@ -26,8 +26,8 @@ test: $(STAMP)
 	$(MAKE) --no-print-directory test-containers
 
 # The learning campaigns of issue 11 (50 runs, 20 Algorithm 2 runs, the envelope 0-20 deg
-# through the services) and the report's own run (about 13 minutes). CI runs them after
-# `make test`, which stays under 20 minutes.
+# through the services) and the report's own run (1121 s in the last CI). CI runs them after
+# `make test`.
 test-long: $(STAMP)
 	$(PY) -m pytest -q --durations=5 -m long --ignore=tests/containers
 

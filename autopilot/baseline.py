@@ -144,9 +144,9 @@ def factory_gain(model: DesignModelData) -> np.ndarray:
     :data:`FACTORY_Q_DIAG`, :data:`FACTORY_R_DIAG`.
 
     A design-time gain, as a manufacturer would ship one from a wind-tunnel model. On
-    plant_sim's linearizations it stabilizes the closed loop from 0 to 19 deg of dihedral
-    (open loop unstable from 11.3 deg); learning then improves on it wherever the aircraft
-    is, without the model there.
+    plant_sim's linearizations it stabilizes the closed loop from 0 to 18 deg of dihedral
+    (lost at 18.2; open loop unstable from 11.3 deg); learning then improves on it wherever
+    the aircraft is, without the model there.
     """
     return baseline_gain(model, FACTORY_Q_DIAG, FACTORY_R_DIAG, 1)
 

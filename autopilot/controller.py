@@ -24,6 +24,6 @@ def integrate_rate(u: np.ndarray, v: np.ndarray, h: float, lower: np.ndarray,
     """``(clip(u + h v, lower, upper), False)``, or ``(u, True)`` (held) when that is not
     finite. ``u``, ``v``, ``lower``, ``upper``: one entry per input (rad, rad/s); ``h`` (s)."""
     u_new = u + v * h
-    if all(math.isfinite(x) for x in u_new):  # before the clamp: an infinite rate holds too
+    if math.isfinite(u_new.sum()):  # before the clamp: an infinite rate holds too
         return np.minimum(np.maximum(u_new, lower), upper), False
     return u, True

@@ -42,7 +42,7 @@ _X_C = np.array(LEARNER_STATE_IDX)
 """The learner's states x_c (with h) among the plant's."""
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class LastStep:
     """What the previous control step left for this one."""
 
@@ -55,9 +55,10 @@ class LastStep:
     """The measured u_p at the previous step's end (where this step's ramp starts)."""
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class StepZ:
-    """One step's z (see the module docstring)."""
+    """One step's z (see the module docstring). Made once per control step: slots, not
+    frozen (a frozen dataclass's ``__init__`` costs about 1 us more, per step)."""
 
     Z: np.ndarray
     """The data's z at the step's start, its sub-samples and its end ((n + 1) x n_z)."""
