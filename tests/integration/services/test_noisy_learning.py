@@ -5,7 +5,8 @@ Plant and autopilot as two processes over zenoh, lockstep, nonlinear plant at 6 
 that the factory gain, designed at 5 deg, is not the optimum: cost gap 2.2e-3), the
 ``typical`` sensors at 1/100, learning started over MAVLink with the defaults. Whatever
 the data allow, each run ends with a final answer: applied within the issue's bar for
-this noise (1e-3), or rejected with a reason (a STATUSTEXT) and the gain in use unchanged.
+this noise (1e-3), or rejected with a reason (a STATUSTEXT) and the gain in use unchanged
+(the first test: rejected, with the reason measured).
 The offline ladder (``studies.noise_ladder``) measures the same code without the bus.
 """
 
@@ -42,25 +43,23 @@ def test_learning_on_1_100_of_typical_sensors_applies_within_1e3_or_keeps_the_ga
                        plant_args=("--sync", "lockstep", "--eta-deg", str(ETA_DEG),
                                    "--sensors", "typical", "--sensor-scale", "0.01",
                                    "--seed", "3")) as (svc, obs, gcs):
-        outcomes = []
+        # Measured, seed 3, two test runs: all four learning runs start and are rejected by
+        # the solve's first check, the noise making the data's P_0 indefinite (min
+        # eigenvalues -197, -69.7, -1.1e4, -407: the start instant follows the wall clock,
+        # so the data differ run to run): "the data show K0 is not stabilizing", as in 10
+        # of 10 seeds of the offline ladder at this noise (docs/learning/noisy-sensors.md).
+        # The factory gain stays.
         for _ in range(2):
             ack, text, waited = learn(gcs, obs, max_wait_sim_s=600.0)
-            assert ack.result in (mavutil.mavlink.MAV_RESULT_ACCEPTED,
-                                  mavutil.mavlink.MAV_RESULT_FAILED,
-                                  mavutil.mavlink.MAV_RESULT_DENIED), ack
-            applied = ack.result == mavutil.mavlink.MAV_RESULT_ACCEPTED
-            # the gain in use: the learned one once there is one (IRL_K_VALID), else K
             K_after = read_gain(gcs) if gcs.get_param("IRL_K_VALID") else K
             gap = judge.gap(K_after, ETA_DEG)
-            outcomes.append((applied, text, gap))
-            print(f"{'applied' if applied else 'not applied'}: {text!r}, waited {waited:.0f} s,"
+            print(f"ack {ack.result}: {text!r}, waited {waited:.0f} s,"
                   f" gap {gap_start:.2e} -> {gap:.2e}", flush=True)
-            if applied:
-                assert gap <= 1e-3
-            else:
-                assert text and ("rejected" in text or "not" in text), text  # a reason
-                np.testing.assert_array_equal(K_after, K)  # the gain in use stays
-            K = K_after
+            assert ack.result == mavutil.mavlink.MAV_RESULT_FAILED, (ack, text)
+            assert text.startswith("learning rejected: the data show K0 is not stabilizing: "
+                                   "P_0 is not positive semidefinite"), text
+            assert gcs.get_param("IRL_K_VALID") == 0  # nothing learned: the gain in use stays
+            np.testing.assert_array_equal(K_after, K)
         assert "departed" not in svc.plant.log()
 
 
