@@ -13,7 +13,9 @@ never sees (it has only the packaged 5 deg model, for its factory gain).
   (SIM_ETA_DEG over MAVLink), learning at each: within 1e-4 everywhere, 12-20 deg
   (open loop unstable) included;
 - a plant started at 8 deg with the autopilot's defaults learns (within 1e-3) and then
-  follows a +1.5 m/s step.
+  follows a +1.5 m/s step;
+- default tier, short: three runs in a row at 7 deg from the factory gain, each at the
+  plant's Riccati gain.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ INSTANCE_REPEAT = 184  # no port shared with any other test instance (N+1, N+10,
 INSTANCE_A2 = 196  # N+29/30/40 rules)
 INSTANCE_ENVELOPE = 200
 INSTANCE_EIGHT = 204
+INSTANCE_SHORT = 158
 LOCKSTEP = ("--sync", "lockstep")
 
 
@@ -84,6 +87,28 @@ def test_the_envelope_0_to_20_deg_is_learned_in_flight_model_free(tmp_path):
     assert all(r.applied for r in runs), [(r.eta_deg, r.text) for r in runs if not r.applied]
     assert max(r.gap_after for r in runs) <= 1e-4
     assert "departed" not in log and "holding trim" not in log
+
+
+def test_three_runs_in_a_row_off_design_reach_and_keep_the_riccati_gain(tmp_path):
+    # The default tier's short version of the two campaigns above: a plant at 7 deg (the
+    # factory gain, designed at 5 deg, is 8.3e-3 off there), three runs in a row over
+    # MAVLink, each from the gain in use and judged at 7 deg. A learner that returned its
+    # start gain stays at 8.3e-3.
+    judge = Judge()
+    K_start = factory_gain(load_design_model())
+    assert 5e-3 < judge.gap(K_start, 7.0) < 1e-2
+    with flying_system(tmp_path, tmp_path / "state", INSTANCE_SHORT,
+                       plant_args=(*LOCKSTEP, "--eta-deg", "7")) as (svc, obs, gcs):
+        runs = repeated_learning(gcs, obs, 3, K_start, eta_deg=7.0, judge=judge,
+                                 on_run=_print)
+        log = svc.plant.log()
+    print(summary(runs))
+    assert all(r.applied and r.gain_changed for r in runs), [r.text for r in runs]
+    # measured over 4 test runs (12 learning runs): 2.4e-12 .. 3.1e-10; the start instant
+    # follows the wall clock, so the data differ run to run (offline, over seeds, one run
+    # in 12 came to 5e-7): 1e-8
+    assert max(r.gap_after for r in runs) <= 1e-8, [r.gap_after for r in runs]
+    assert "departed" not in log
 
 
 def test_a_plant_at_8_deg_learns_with_the_defaults_and_follows_a_speed_step(tmp_path):
