@@ -23,7 +23,9 @@ Mutations (``--list``):
   packaged 5 deg model), accepted, and the gain is designed on it;
 - ``psd-unchecked``: the semidefiniteness check of ``P`` (``checks.psd_problem``: the data
   show K0 is not stabilizing, or the final ``P``) never finds a problem;
-- ``plant-no-warm-up``: the plant service's run() skips ``warm_up_compiled``.
+- ``plant-no-warm-up``: the plant service's run() skips ``warm_up_compiled``;
+- ``heartbeat-stops-on-vehicle-error``: the MAVLink endpoint sends no heartbeat once the
+  vehicle's snapshot has raised (its other streams go on).
 """
 
 from __future__ import annotations
@@ -71,6 +73,11 @@ MUTATIONS = {
         "plant_sim/service.py", "            warm_up_compiled(self.config)\n",
         "            pass  # MUTANT plant-no-warm-up\n",
         "the real-time plant service starts its loop without compiling its numba paths"),
+    "heartbeat-stops-on-vehicle-error": Mutation(
+        "autopilot/mavlink/endpoint.py", "            if lk.schedule.heartbeat_due(now_s):\n",
+        "            if lk.schedule.heartbeat_due(now_s) and not self.counters[\"vehicle_errors\"]:"
+        "  # MUTANT\n",
+        "the endpoint stops heartbeating once the vehicle's snapshot has failed (streams go on)"),
     "oe-start-model": Mutation(
         "autopilot/learning/antithetic.py",
         "    n_read = int(taken.sum())\n",
