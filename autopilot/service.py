@@ -77,7 +77,7 @@ class AutopilotService:
         # Sensors message is answered on the thread that delivers it (no hand-off to the
         # loop thread: measured 55 us per step in lockstep); the loop keeps the timers.
         self.sensor_drops = DropCounter(self.keys.sensors)
-        self._sensors = bus.subscribe(self.keys.sensors, self._on_sensor_sample)
+        self.bursts = BurstFeed(bus, self.keys.sensor_burst, core.wants_bursts, clock)
         self._token = bus.declare_liveliness(self.keys.alive_autopilot)
         self._plant_alive = False
         self._watch = bus.watch_liveliness(self.keys.alive_plant, self._on_plant_liveliness)
@@ -109,7 +109,9 @@ class AutopilotService:
         self.last_measurement = None
         self.last_solve_s = float("nan")
         self.started_wall = clock()
-        self.bursts = BurstFeed(bus, self.keys.sensor_burst, core.wants_bursts, clock)
+        # Last: a sample may be answered before __init__ returns (a plant already running in
+        # real time), and everything the step touches must exist by then.
+        self._sensors = bus.subscribe(self.keys.sensors, self._on_sensor_sample)
 
     # -- liveliness ---------------------------------------------------------------------
     def _on_plant_liveliness(self, _key: str, alive: bool) -> None:
