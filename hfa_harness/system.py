@@ -312,10 +312,11 @@ class Services:
 @contextmanager
 def flying_system(log_dir: Path, state_dir: Path, instance: int, *,
                   plant_args: tuple[str, ...] = (), autopilot_args: tuple[str, ...] = (),
-                  settle_sim_s: float = 3.0):
+                  settle_sim_s: float = 3.0, mode: AutopilotMode = AutopilotMode.HOLD):
     """Plant + autopilot running, an ``Observer`` and a ``Gcs`` attached, the autopilot in
-    HOLD and ``settle_sim_s`` of simulated flight behind: yields ``(services, observer,
-    gcs)`` and stops everything (by PID) afterwards."""
+    ``mode`` (HOLD_LEARNED for one that starts with a stored learned gain) and
+    ``settle_sim_s`` of simulated flight behind: yields ``(services, observer, gcs)`` and
+    stops everything (by PID) afterwards."""
     svc = Services(log_dir, state_dir, instance, plant_args=plant_args,
                    autopilot_args=autopilot_args)
     obs = gcs = None
@@ -324,8 +325,8 @@ def flying_system(log_dir: Path, state_dir: Path, instance: int, *,
         svc.start_autopilot()
         obs = Observer(svc.endpoints)
         gcs = Gcs(instance)
-        wait_for(lambda: obs.status is not None and obs.status.mode == AutopilotMode.HOLD,
-                 60, "the autopilot in HOLD")
+        wait_for(lambda: obs.status is not None and obs.status.mode == mode,
+                 60, f"the autopilot in {mode.name}")
         obs.wait_sim_time(settle_sim_s, 60)
         yield svc, obs, gcs
     finally:

@@ -5,16 +5,15 @@ the actuators), each: a learning run started over MAVLink (Algorithm 1 from a st
 gain 1.2 x the factory gain, cost gap 1.6e-2; Algorithm 2 from its factory gain, 0.26 off
 its own optimum) completes; its gain meets the nonlinear bars of the learning issue
 (closed-loop cost on the linearization within 1e-3 of the LQR-PI optimum for Algorithm 1,
-here 1e-8, 1e-2 for Algorithm 2); after a +5 ft/s step the airspeed settles within 0.1 ft/s of the new setpoint and
-stays there; the model-based baseline flies the same step in the same run and the two
-tracking errors (integral of |e|) are within 10 % of each other.
+here 1e-8, 1e-2 for Algorithm 2); after a +5 ft/s step the airspeed settles within 0.1 ft/s
+of the new setpoint and stays there; the model-based baseline flies the same step in the
+same run and the two tracking errors (integral of |e|) are within 10 % of each other.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from contextlib import contextmanager
 
 import numpy as np
 import pytest
@@ -28,7 +27,7 @@ from autopilot.state_store import StateStore
 from hfa_bus import AutopilotMode
 from hfa_bus.units import FT_TO_M
 from hfa_harness.campaigns import learn
-from hfa_harness.system import Gcs, Observer, Services, flying_system, wait_for
+from hfa_harness.system import Gcs, Observer, flying_system, wait_for
 from plant_sim.linearize import design_model
 
 pytestmark = pytest.mark.integration
@@ -65,29 +64,6 @@ def _fly_step(gcs: Gcs, obs: Observer, from_ft_s: float, to_ft_s: float):
     return _step_metrics(obs, t0, to_ft_s)
 
 
-@contextmanager
-def _flying_learned(tmp_path, instance: int, plant_args: tuple[str, ...]):
-    """``flying_system`` for an autopilot that starts with a stored learned gain (so in
-    HOLD_LEARNED, where ``flying_system`` waits for HOLD)."""
-    svc = Services(tmp_path, tmp_path / "state", instance, plant_args=plant_args)
-    obs = gcs = None
-    try:
-        svc.start_plant()
-        svc.start_autopilot()
-        obs = Observer(svc.endpoints)
-        gcs = Gcs(instance)
-        wait_for(lambda: obs.status is not None
-                 and obs.status.mode == AutopilotMode.HOLD_LEARNED, 60,
-                 "the autopilot in HOLD_LEARNED")
-        obs.wait_sim_time(3.0, 60)
-        yield svc, obs, gcs
-    finally:
-        for c in (gcs, obs):
-            if c is not None:
-                c.close()
-        svc.stop()
-
-
 def test_learning_run_then_step_tracks_like_the_baseline(tmp_path):
     # The run starts off the optimum: a stored learned gain 1.2 x the factory gain (the
     # optimum of the learning's Q and R at 5 deg), cost gap 1.58e-2, flown from the start;
@@ -100,7 +76,9 @@ def test_learning_run_then_step_tracks_like_the_baseline(tmp_path):
     assert 1e-2 < gap_start < 2e-2, gap_start
     StateStore(tmp_path / "state").save("learned_gain", {"algorithm": 1,
                                                          "K": K_start.tolist()})
-    with _flying_learned(tmp_path, INSTANCE, ("--sync", "lockstep")) as (svc, obs, gcs):
+    with flying_system(tmp_path, tmp_path / "state", INSTANCE,
+                       plant_args=("--sync", "lockstep"),
+                       mode=AutopilotMode.HOLD_LEARNED) as (svc, obs, gcs):
         K_flown = np.array([[gcs.get_param(gain_name(i, j)) for j in range(8)]
                             for i in range(2)])
         np.testing.assert_allclose(K_flown, K_start, rtol=1e-6)  # float32 over MAVLink
