@@ -55,7 +55,7 @@ class AutopilotCore:
         self.gains = GainBook(settings, learned_K)
         self.modes = ModeMachine(has_learned_gain=self.gains.learned)
         self.run = LearningRun(settings, self.gains, self.modes, self.events)
-        self.z = ZSources(settings)
+        self.z = ZSources(settings, self.events)
         self.steady_guard = SteadyGuard(settings)
         self.excursion = ExcursionStop()
         self.setpoint_ft_s = float(setpoint_ft_s)
@@ -295,8 +295,6 @@ class AutopilotCore:
         zs = self.z.step(m, burst, self.reference_ft_s, h, self._last, self.run.exciting)
         if self.z.hold_took_over:
             self.steady_guard.reset()  # what was steady under the measured z proves nothing
-        self.events.extend(self.z.events)
-        self.z.events.clear()
         # 2. the learning run: the next stage when due, this step's data, the excursion stop
         if self.run.maybe_next_stage(h, m.t_s):
             self._episode_started()

@@ -73,13 +73,14 @@ class StepZ:
 class ZSources:
     """The configured z source for one core (``docs/learning/adding-a-method.md``)."""
 
-    def __init__(self, s: ControlSettings) -> None:
+    def __init__(self, s: ControlSettings, events: list[str] | None = None) -> None:
         self.s = s
         self.filters = (RateDrivenFilters(A2_ORDER, N_CTRL, 1, s.observer_pole,
                                           FILTER_REALIZATION) if s.algorithm == 2 else None)
         self.missing_derivatives = False
         """The last measurement left derivatives out (the state-variable filters run)."""
-        self.events: list[str] = []
+        self.events: list[str] = [] if events is None else events
+        """Where what the hold filter does is said (the core's event list)."""
         self.hold_took_over = False
         """The hold filter took the law over at the last step (the steady window restarts)."""
         self._v_data_ft_s = math.nan
