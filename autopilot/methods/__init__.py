@@ -24,7 +24,7 @@ from autopilot.settings import METHOD_IRL, METHOD_OE
 ENTRY_POINT_GROUP = "hfa_sitl.learning_methods"
 _REGISTRY: dict[int, LearningMethod] = {METHOD_IRL: IrlMethod(), METHOD_OE: OutputErrorMethod()}
 
-__all__ = ["LearningMethod", "SolveJob", "method", "register", "registered", "unregister",
+__all__ = ["LearningMethod", "SolveJob", "method", "register", "unregister",
            "load_plugin",
            "load_entry_points", "parameter_definitions"]
 
@@ -32,10 +32,6 @@ __all__ = ["LearningMethod", "SolveJob", "method", "register", "registered", "un
 def method(number: int) -> LearningMethod:
     """The method registered under ``IRL_METHOD`` = ``number`` (KeyError if none)."""
     return _REGISTRY[int(number)]
-
-
-def registered() -> dict[int, LearningMethod]:
-    return dict(_REGISTRY)
 
 
 def register(number: int, m: LearningMethod) -> None:
