@@ -24,8 +24,7 @@ from autopilot.settings import METHOD_IRL, METHOD_OE
 ENTRY_POINT_GROUP = "hfa_sitl.learning_methods"
 _REGISTRY: dict[int, LearningMethod] = {METHOD_IRL: IrlMethod(), METHOD_OE: OutputErrorMethod()}
 
-__all__ = ["LearningMethod", "SolveJob", "method", "register", "unregister",
-           "load_plugin",
+__all__ = ["LearningMethod", "SolveJob", "method", "register", "unregister", "load_plugin",
            "load_entry_points", "parameter_definitions"]
 
 
